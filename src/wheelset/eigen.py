@@ -68,7 +68,7 @@ class EigenOptions:
     """
 
     method: str = "auto"
-    dense_limit: int = 400
+    dense_limit: int = 1600
     shift: float = -1.0
     extra: int = 6
     tolerance: float = 0.0
@@ -178,7 +178,8 @@ def _solve_arnoldi(system: SecondOrderSystem, k: int, options: EigenOptions):
             f"{options.max_restarts} restarts at speed {system.speed} rad/s; the request "
             "probably reaches the cluster of overdamped modes near -1/b: ask for fewer "
             "modes, raise EigenOptions.max_restarts, or use method='dense'") from exc
-    return s + 1.0 / nu, vectors
+    lam = s + 1.0 / nu
+    return lam, vectors, float(np.max(np.abs(lam - s)))
 
 
 def modes(system: SecondOrderSystem, count: int = 8, options: EigenOptions = EigenOptions(),
@@ -206,9 +207,17 @@ def modes(system: SecondOrderSystem, count: int = 8, options: EigenOptions = Eig
         method = "dense" if 2 * n_dof <= options.dense_limit else "arnoldi"
     if method == "dense" or 2 * count + options.extra >= 2 * n_dof - 2:
         lam, vec = _solve_dense(system)
-    else:
-        lam, vec = _solve_arnoldi(system, 2 * count + options.extra, options)
-    return _select(system, lam, vec, count, options, damping)
+        return _select(system, lam, vec, count, options, damping)
+    lam, vec, reach = _solve_arnoldi(system, 2 * count + options.extra, options)
+    found = _select(system, lam, vec, count, options, damping)
+    # Every eigenvalue Arnoldi did not return lies at least `reach` from the shift, so
+    # at |lambda| >= reach - |shift|: the selection is the true lowest set only below.
+    if len(found) < count or np.abs(found.eigenvalues[-1]) >= reach - abs(options.shift):
+        raise EigenSolverError(
+            f"Arnoldi found {len(found)} modes, not provably the lowest {count} by "
+            f"|lambda| (reach {reach - abs(options.shift):.6g} rad/s); raise "
+            "EigenOptions.extra or use method='dense'")
+    return found
 
 
 def _select(system, lam, vec, count, options, damping) -> ModeSet:

@@ -1,0 +1,193 @@
+"""Speed sweeps: Campbell diagram, critical speeds and the stability threshold.
+
+Modes are tracked from one speed to the next by the modal assurance criterion (MAC) of
+their complex shapes, with a one-to-one assignment (``scipy.optimize.
+linear_sum_assignment``), so a branch keeps its identity where frequencies cross.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq, linear_sum_assignment
+
+from .assembly import DampingSpec, Matrices, system_at
+from .eigen import EigenOptions, ModeSet, modes
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """Numerical choices of a speed sweep.
+
+    Attributes
+    ----------
+    count : int
+        Branches tracked (the lowest modes by ``|lambda|`` at the first speed).
+    margin : int
+        Modes computed beyond ``count`` at every speed, so that a tracked branch can be
+        found again when others overtake it.
+    eigen : EigenOptions
+        Solver of each speed.
+    """
+
+    count: int = 8
+    margin: int = 2
+    eigen: EigenOptions = EigenOptions(method="arnoldi")
+
+
+@dataclass(frozen=True)
+class Campbell:
+    """Tracked modes over speed.
+
+    Attributes
+    ----------
+    speeds : ndarray, shape (n_speeds,)
+        [rad/s]
+    eigenvalues : ndarray of complex, shape (n_speeds, n_branches)
+        ``alpha + i*beta`` of each branch at each speed [1/s, rad/s].
+    kinds : tuple of str
+        Kind of each branch (at the highest speed, where whirl directions are clear).
+    mac : ndarray, shape (n_speeds, n_branches)
+        MAC between a branch's shape at a speed and at the speed before (1 at the first).
+    frame, damping : str
+    """
+
+    speeds: np.ndarray
+    eigenvalues: np.ndarray
+    kinds: tuple[str, ...]
+    mac: np.ndarray
+    frame: str
+    damping: str
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        return self.eigenvalues.imag / (2.0 * np.pi)
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        mag = np.abs(self.eigenvalues)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(mag > 0, -self.eigenvalues.real / mag, 0.0)
+
+
+@dataclass(frozen=True)
+class CriticalSpeed:
+    """A crossing of a whirl branch with the ``harmonic`` x speed line."""
+
+    speed: float  #: [rad/s]
+    frequency_hz: float  #: [Hz]
+    branch: int
+    kind: str  #: "forward" or "backward"
+
+
+def mac_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``MAC[i, j] = |a_i^H b_j|^2 / (|a_i|^2 |b_j|^2)`` of the columns of two shape sets."""
+    num = np.abs(a.conj().T @ b) ** 2
+    den = np.outer(np.sum(np.abs(a) ** 2, axis=0), np.sum(np.abs(b) ** 2, axis=0))
+    return num / den
+
+
+def sweep(matrices: Matrices, speeds, damping: DampingSpec, frame: str = "inertial",
+          options: SweepOptions = SweepOptions(), progress: bool = False) -> Campbell:
+    """Modes at every speed, tracked by MAC.
+
+    Parameters
+    ----------
+    matrices : Matrices
+        From :func:`wheelset.assembly.assemble`.
+    speeds : array_like
+        Increasing spin speeds [rad/s].
+    damping : DampingSpec
+        From :func:`wheelset.assembly.damping_spec`.
+    frame : {"inertial", "rotating"}
+    options : SweepOptions
+    progress : bool
+        Show a progress bar.
+    """
+    speeds = np.asarray(speeds, dtype=float)
+    if speeds.ndim != 1 or len(speeds) < 2 or np.any(np.diff(speeds) <= 0):
+        raise ValueError("speeds: expected at least two strictly increasing speeds")
+    iterator = speeds
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(speeds, desc="Campbell", unit="speed", leave=False)
+    n = options.count
+    values = np.zeros((len(speeds), n), complex)
+    macs = np.ones((len(speeds), n))
+    previous: np.ndarray | None = None
+    last: ModeSet | None = None
+    for i, speed in enumerate(iterator):
+        found = modes(system_at(matrices, speed, damping, frame), n + options.margin,
+                      options.eigen, damping.frame)
+        if previous is None:
+            order = np.arange(n)
+        else:
+            mac = mac_matrix(previous, found.shapes)
+            rows, cols = linear_sum_assignment(-mac)
+            order = cols[np.argsort(rows)]
+            macs[i] = mac[np.arange(n), order]
+        values[i] = found.eigenvalues[order]
+        previous = found.shapes[:, order]
+        last = found
+        kinds = tuple(last.kinds[j] for j in order)
+    return Campbell(speeds=speeds, eigenvalues=values, kinds=kinds, mac=macs, frame=frame,
+                    damping=damping.frame)
+
+
+def critical_speeds(campbell: Campbell, harmonic: float = 1.0) -> tuple[CriticalSpeed, ...]:
+    """Where whirl branches cross the line ``f = harmonic * W / (2*pi)``.
+
+    Linear interpolation between sweep points (error of the order of the curvature
+    times the square of the speed step).  Only meaningful in the inertial frame.
+    """
+    out = []
+    line = harmonic * campbell.speeds / (2.0 * np.pi)
+    for j, kind in enumerate(campbell.kinds):
+        if kind not in ("forward", "backward"):
+            continue
+        g = campbell.frequency_hz[:, j] - line
+        for i in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0):
+            t = g[i] / (g[i] - g[i + 1])
+            w = campbell.speeds[i] + t * (campbell.speeds[i + 1] - campbell.speeds[i])
+            out.append(CriticalSpeed(speed=float(w), frequency_hz=float(harmonic * w / (2 * np.pi)),
+                                     branch=j, kind=kind))
+    return tuple(sorted(out, key=lambda c: c.speed))
+
+
+def max_growth_rate(matrices: Matrices, speed: float, damping: DampingSpec,
+                    count: int = 8, options: EigenOptions = EigenOptions()) -> float:
+    """Largest real part ``alpha`` [1/s] among the lowest ``count`` modes at a speed
+    (rigid-body modes, ``lambda = 0``, excluded)."""
+    found = modes(system_at(matrices, speed, damping), count, options)
+    elastic = found.eigenvalues[np.array(found.kinds) != "rigid"]
+    return float(np.max(elastic.real))
+
+
+def stability_threshold(matrices: Matrices, damping: DampingSpec, speed_max: float,
+                        count: int = 8, options: EigenOptions = EigenOptions(),
+                        grid: int = 41, xtol: float = 1e-6) -> float | None:
+    """The lowest speed in ``0..speed_max`` where some mode has ``alpha > 0`` [rad/s].
+
+    A grid of ``grid`` speeds brackets the first sign change of the largest growth
+    rate, Brent's method then finds it to ``xtol`` relative.  ``None`` when every mode
+    is stable up to ``speed_max``.  Without damping every ``alpha`` is zero up to
+    round-off and the threshold is undefined: it returns ``None`` there.
+    """
+    if damping.frame == "none" and not matrices.C_bearing.nnz:
+        return None
+    speeds = np.linspace(0.0, speed_max, grid)
+
+    def growth(w: float) -> float:
+        return max_growth_rate(matrices, w, damping, count, options)
+
+    previous = growth(speeds[0])
+    if previous > 0:
+        return 0.0
+    for a, b in zip(speeds[:-1], speeds[1:]):
+        current = growth(b)
+        if current > 0:
+            return float(brentq(growth, a, b, xtol=xtol * b, rtol=1e-12))
+        previous = current
+    return None

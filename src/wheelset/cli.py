@@ -1,0 +1,217 @@
+"""The ``wheelset`` command line: thin, for people and for scripts (``--json``).
+
+Every subcommand loads a model file, calls the library and prints a table or JSON.
+Errors in the model file or the request print one clear message and exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .assembly import DAMPING_CHOICES, FRAMES, assemble, damping_spec, system_at
+from .eigen import EigenOptions, ModeSet, modes
+from .exceptions import EigenSolverError, FrameError, ModelError, ReductionError
+from .model import load_model
+
+DEFAULT_BUILD = Path("build")
+
+
+def _modes_json(model_name: str, found: ModeSet) -> dict:
+    return {
+        "model": model_name,
+        "speed": found.speed,
+        "frame": found.frame,
+        "damping": found.damping,
+        "modes": [
+            {"real": float(lam.real), "imag": float(lam.imag),
+             "frequency_hz": float(f), "damping_ratio": float(d), "kind": kind}
+            for lam, f, d, kind in zip(found.eigenvalues, found.frequency_hz,
+                                       found.damping_ratio, found.kinds)
+        ],
+    }
+
+
+def _print_modes(found: ModeSet) -> None:
+    print(f"speed {found.speed:g} rad/s, {found.frame} frame, damping: {found.damping}")
+    print(f"{'#':>3} {'alpha [1/s]':>14} {'beta [rad/s]':>14} {'f [Hz]':>10} "
+          f"{'D [-]':>11}  kind")
+    for i, (lam, f, d, kind) in enumerate(zip(found.eigenvalues, found.frequency_hz,
+                                              found.damping_ratio, found.kinds), 1):
+        print(f"{i:>3} {lam.real:>14.6g} {lam.imag:>14.6f} {f:>10.4f} {d:>11.4g}  {kind}")
+
+
+def cmd_mesh(args) -> int:
+    from .assembly import build_mesh
+
+    model = load_model(args.model)
+    mesh = build_mesh(model)
+    data = {
+        "model": model.name,
+        "nodes": mesh.nodes.tolist(),
+        "elements": [{"length": float(l), "outer_diameter": float(do),
+                      "inner_diameter": float(di)}
+                     for l, do, di in zip(mesh.lengths, mesh.outer_diameter,
+                                          mesh.inner_diameter)],
+        "disks": [{"name": d.name, "position": d.position, "node": n}
+                  for d, n in zip(model.disks, mesh.disk_nodes)],
+        "bearings": [{"name": b.name, "position": b.position, "node": n}
+                     for b, n in zip(model.bearings, mesh.bearing_nodes)],
+    }
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        print(f"{model.name}: {len(mesh.nodes)} nodes, {len(mesh.lengths)} elements, "
+              f"{mesh.n_dof} DOFs, axle length {model.length:.4f} m")
+        for item in data["disks"] + data["bearings"]:
+            print(f"  {item['name']:<16} x = {item['position']:.4f} m  node {item['node']}")
+    return 0
+
+
+def cmd_modes(args) -> int:
+    model = load_model(args.model)
+    damping = damping_spec(model, args.damping)
+    system = system_at(assemble(model), args.speed, damping, args.frame)
+    found = modes(system, args.count, EigenOptions(method=args.method), damping.frame)
+    if args.json:
+        print(json.dumps(_modes_json(model.name, found), indent=2))
+    else:
+        _print_modes(found)
+    return 0
+
+
+def cmd_campbell(args) -> int:
+    from .campbell import SweepOptions, critical_speeds, stability_threshold, sweep
+    from .plots.campbell import campbell_diagram
+    from .fileio import write_text
+
+    model = load_model(args.model)
+    matrices = assemble(model)
+    damping = damping_spec(model, args.damping)
+    speeds = np.linspace(0.0, model.speed_max, args.speeds)
+    result = sweep(matrices, speeds, damping, options=SweepOptions(count=args.count),
+                   progress=sys.stderr.isatty())
+    critical = critical_speeds(result)
+    threshold = stability_threshold(matrices, damping, model.speed_max)
+    out = Path(args.output) if args.output else DEFAULT_BUILD / f"{model.name}_campbell"
+    png = campbell_diagram(result, critical, threshold, out.with_suffix(".png"),
+                           title=f"{model.name}: Campbell diagram (damping: {damping.frame})")
+    header = ["speed_rad_s"] + [f"f{j + 1}_{k}_hz" for j, k in enumerate(result.kinds)] \
+        + [f"D{j + 1}_{k}" for j, k in enumerate(result.kinds)]
+    rows = np.column_stack([result.speeds, result.frequency_hz, result.damping_ratio])
+    lines = [",".join(header)] + [",".join(f"{v:.10g}" for v in row) for row in rows]
+    csv = write_text(out.with_suffix(".csv"), "\n".join(lines) + "\n")
+    print(f"Campbell diagram: {png}\ntracked frequencies and damping: {csv}")
+    print("critical speeds (crossings of the 1x line):")
+    for c in critical:
+        print(f"  {c.kind:<9} branch {c.branch + 1}: {c.speed:9.2f} rad/s "
+              f"({c.speed * 30 / np.pi:7.0f} rpm), {c.frequency_hz:.2f} Hz")
+    if not critical:
+        print("  none in 0 .. speed.max")
+    if threshold is None:
+        print(f"stability threshold: none up to {model.speed_max:g} rad/s (every mode stable)")
+    else:
+        print(f"stability threshold: {threshold:.3f} rad/s ({threshold * 30 / np.pi:.0f} rpm)")
+    return 0
+
+
+def cmd_shapes(args) -> int:
+    from .plots.campbell import mode_shapes
+
+    model = load_model(args.model)
+    matrices = assemble(model)
+    damping = damping_spec(model, args.damping)
+    found = modes(system_at(matrices, args.speed, damping), args.count, EigenOptions(),
+                  damping.frame)
+    out = Path(args.output) if args.output else \
+        DEFAULT_BUILD / f"{model.name}_shapes_{args.speed:g}.png"
+    png = mode_shapes(found, matrices.mesh, model.disks, model.bearings, out,
+                      title=f"{model.name}: mode shapes at W = {args.speed:g} rad/s "
+                            f"(damping: {damping.frame})")
+    _print_modes(found)
+    print(f"mode shapes: {png}")
+    return 0
+
+
+def cmd_paper(args) -> int:
+    from .paper import paper_tables
+
+    tables = paper_tables(load_model(args.model))
+    if args.json:
+        print(json.dumps(tables.as_dict(), indent=2))
+    else:
+        print(tables.markdown())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="wheelset", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"wheelset {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("mesh", help="nodes, elements, disks and bearings of a model")
+    p.add_argument("model")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=cmd_mesh)
+
+    p = sub.add_parser("modes", help="complex eigenvalues at one speed")
+    p.add_argument("model")
+    p.add_argument("--speed", type=float, required=True, help="spin speed [rad/s]")
+    p.add_argument("--frame", choices=FRAMES, default="inertial")
+    p.add_argument("--damping", choices=DAMPING_CHOICES, default="model")
+    p.add_argument("--count", type=int, default=8)
+    p.add_argument("--method", choices=("auto", "dense", "arnoldi"), default="auto")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=cmd_modes)
+
+    p = sub.add_parser("campbell", help="Campbell diagram, critical speeds, stability")
+    p.add_argument("model")
+    p.add_argument("--speeds", type=int, default=101, help="number of speeds 0..speed.max")
+    p.add_argument("--count", type=int, default=8, help="branches tracked")
+    p.add_argument("--damping", choices=DAMPING_CHOICES, default="model")
+    p.add_argument("-o", "--output", help="output path without extension "
+                                          "(default build/NAME_campbell)")
+    p.set_defaults(handler=cmd_campbell)
+
+    p = sub.add_parser("shapes", help="mode-shape plots at one speed")
+    p.add_argument("model")
+    p.add_argument("--speed", type=float, required=True, help="spin speed [rad/s]")
+    p.add_argument("--count", type=int, default=8)
+    p.add_argument("--damping", choices=DAMPING_CHOICES, default="model")
+    p.add_argument("-o", "--output", help="PNG path (default build/NAME_shapes_W.png)")
+    p.set_defaults(handler=cmd_shapes)
+
+    p = sub.add_parser("paper", help="the paper's Tables 1 and 2 beside this model's values")
+    p.add_argument("model", nargs="?", default=str(_default_model()))
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=cmd_paper)
+
+    try:
+        from .reduction_cli import add_reduce_command
+    except ImportError:  # the reduction command is not part of this build
+        pass
+    else:
+        add_reduce_command(sub)
+    return parser
+
+
+def _default_model() -> Path:
+    return Path("models") / "ru1sh_wheelset.toml"
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except (ModelError, FrameError, ReductionError, EigenSolverError, ValueError) as exc:
+        print(f"wheelset {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
