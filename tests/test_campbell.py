@@ -1,0 +1,95 @@
+"""Speed sweeps of the default wheelset: tracking, critical speeds, stability threshold."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wheelset.assembly import assemble, damping_spec, system_at
+from wheelset.campbell import (SweepOptions, critical_speeds, mac_matrix,
+                               stability_threshold, sweep)
+from wheelset.eigen import modes
+from wheelset.model import load_model
+
+MODEL = Path(__file__).resolve().parents[1] / "models" / "ru1sh_wheelset.toml"
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(MODEL)
+
+
+@pytest.fixture(scope="module")
+def matrices(model):
+    return assemble(model)
+
+
+@pytest.fixture(scope="module")
+def rotating_sweep(model, matrices):
+    speeds = np.linspace(0.0, model.speed_max, 36)
+    return sweep(matrices, speeds, damping_spec(model, "rotating"))
+
+
+def test_branches_are_continuous(rotating_sweep):
+    # Consecutive shapes of every tracked branch are nearly the same mode, and the
+    # frequencies change by far less than the gap between neighbouring branches.
+    assert rotating_sweep.mac.min() > 0.99
+    jumps = np.abs(np.diff(rotating_sweep.frequency_hz, axis=0)).max()
+    assert jumps < 2.0
+
+
+def test_gyroscopic_split_of_first_lateral_pair(rotating_sweep):
+    kinds = rotating_sweep.kinds
+    forward = kinds.index("forward")
+    backward = kinds.index("backward")
+    f = rotating_sweep.frequency_hz
+    # Equal at rest, forward rising and backward falling with speed.
+    assert f[0, forward] == pytest.approx(f[0, backward], rel=1e-6)
+    assert np.all(np.diff(f[:, forward]) > 0)
+    assert np.all(np.diff(f[:, backward]) < 0)
+
+
+def test_critical_speed_lies_on_the_1x_line(model, matrices, rotating_sweep):
+    crossings = critical_speeds(rotating_sweep)
+    forward = [c for c in crossings if c.kind == "forward"]
+    assert forward, "the first forward branch must cross the 1x line below 700 rad/s"
+    c = forward[0]
+    found = modes(system_at(matrices, c.speed, damping_spec(model, "rotating")), 8)
+    f_forward = [f for f, k in zip(found.frequency_hz, found.kinds) if k == "forward"]
+    one_x = c.speed / (2 * np.pi)
+    assert min(abs(f - one_x) for f in f_forward) / one_x < 2e-3
+
+
+def test_rotating_damping_threshold_is_the_first_forward_critical_speed(model, matrices,
+                                                                        rotating_sweep):
+    # With stiffness-proportional material damping alone, the forward whirl's effective
+    # damping is proportional to (whirl frequency - spin speed): it vanishes exactly where
+    # the forward branch crosses the 1x line.
+    threshold = stability_threshold(matrices, damping_spec(model, "rotating"), model.speed_max)
+    first_forward = next(c for c in critical_speeds(rotating_sweep) if c.kind == "forward")
+    assert threshold is not None
+    assert threshold == pytest.approx(first_forward.speed, rel=2e-3)
+    below = modes(system_at(matrices, 0.98 * threshold, damping_spec(model, "rotating")), 8)
+    above = modes(system_at(matrices, 1.02 * threshold, damping_spec(model, "rotating")), 8)
+    assert below.eigenvalues.real.max() <= 0 < above.eigenvalues.real.max()
+
+
+def test_stationary_damping_has_no_threshold(model, matrices):
+    assert stability_threshold(matrices, damping_spec(model, "stationary"),
+                               model.speed_max) is None
+
+
+def test_mac_of_circular_modes():
+    forward = np.array([[1.0], [-1j]])
+    backward = np.array([[1.0], [1j]])
+    assert mac_matrix(forward, forward)[0, 0] == pytest.approx(1.0)
+    assert mac_matrix(forward, backward)[0, 0] == pytest.approx(0.0, abs=1e-15)
+
+
+@pytest.mark.parametrize("speeds", [[0.0], [0.0, 0.0, 1.0], [2.0, 1.0]],
+                         ids=["one", "repeated", "decreasing"])
+def test_sweep_rejects_bad_speed_grids(matrices, model, speeds):
+    with pytest.raises(ValueError, match="strictly increasing"):
+        sweep(matrices, speeds, damping_spec(model), options=SweepOptions(count=2))

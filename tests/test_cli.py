@@ -1,0 +1,105 @@
+"""The command line, end to end, as people and scripts call it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wheelset.cli import main
+
+MODEL = str(Path(__file__).resolve().parents[1] / "models" / "ru1sh_wheelset.toml")
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_mesh_json_follows_the_mesh_rule(capsys):
+    code, out, _ = run(capsys, "mesh", MODEL, "--json")
+    data = json.loads(out)
+    assert code == 0
+    x = np.array(data["nodes"])
+    lengths = np.array([e["length"] for e in data["elements"]])
+    assert x[0] == 0.0 and x[-1] == pytest.approx(2.216)
+    assert lengths.max() <= 0.05 + 1e-12
+    np.testing.assert_allclose(np.diff(x), lengths)
+    wheel = {d["name"]: d for d in data["disks"]}["left_wheel"]
+    assert x[wheel["node"]] == pytest.approx(0.396)
+    assert [b["name"] for b in data["bearings"]] == ["left_bearing", "right_bearing"]
+
+
+def test_modes_json_schema_and_order(capsys):
+    code, out, _ = run(capsys, "modes", MODEL, "--speed", "300", "--count", "6", "--json")
+    data = json.loads(out)
+    assert code == 0
+    assert (data["model"], data["speed"], data["frame"], data["damping"]) == \
+        ("ru1sh", 300.0, "inertial", "rotating")
+    assert len(data["modes"]) == 6
+    assert data["modes"][0]["kind"] == "rigid"
+    mags = [abs(complex(m["real"], m["imag"])) for m in data["modes"]]
+    assert mags == sorted(mags)
+    for m in data["modes"]:
+        assert set(m) == {"real", "imag", "frequency_hz", "damping_ratio", "kind"}
+        assert m["frequency_hz"] == pytest.approx(m["imag"] / (2 * np.pi))
+        assert m["imag"] >= 0
+
+
+def test_modes_rotating_frame_shifts_lateral_frequencies(capsys):
+    _, out_i, _ = run(capsys, "modes", MODEL, "--speed", "200", "--damping", "none", "--json")
+    _, out_r, _ = run(capsys, "modes", MODEL, "--speed", "200", "--damping", "none",
+                      "--frame", "rotating", "--json", "--count", "10")
+    fixed = {m["kind"]: m["frequency_hz"] for m in json.loads(out_i)["modes"][::-1]}
+    rotating = [m["frequency_hz"] for m in json.loads(out_r)["modes"]]
+    spin_hz = 200 / (2 * np.pi)
+    # The first forward whirl is seen spin_hz lower from the rotating axle.
+    assert min(abs(f - abs(fixed["forward"] - spin_hz)) for f in rotating) < 1e-6
+    assert min(abs(f - fixed["torsional"]) for f in rotating) < 1e-6
+
+
+def test_campbell_writes_plot_and_csv(capsys, tmp_path):
+    out = tmp_path / "campbell"
+    code, text, _ = run(capsys, "campbell", MODEL, "--speeds", "15", "-o", str(out))
+    assert code == 0
+    assert out.with_suffix(".png").stat().st_size > 10_000
+    rows = out.with_suffix(".csv").read_text().splitlines()
+    assert len(rows) == 16 and rows[0].startswith("speed_rad_s,")
+    assert "stability threshold: 45" in text  # ~454 rad/s, rotating damping
+    assert "forward" in text and "critical speeds" in text
+
+
+def test_shapes_writes_plot(capsys, tmp_path):
+    png = tmp_path / "shapes.png"
+    code, _, _ = run(capsys, "shapes", MODEL, "--speed", "0", "--count", "4", "-o", str(png))
+    assert code == 0 and png.stat().st_size > 10_000
+
+
+def test_paper_tables(capsys):
+    code, out, _ = run(capsys, "paper", MODEL, "--json")
+    data = json.loads(out)
+    assert code == 0
+    rows = {r["role"]: r for r in data["table2"]}
+    assert len(data["table2"]) == 8 and rows["rigid"]["ours_hz"] == 0.0
+    torsion = rows["torsional"]
+    # D = b*omega/2 for the torsional mode, in both readings of the damping.
+    expected = 0.0002 * 2 * np.pi * torsion["ours_hz"] / 2
+    for reading in ("stationary", "rotating"):
+        assert torsion["ours_damping"][reading] == pytest.approx(expected, rel=1e-4)
+    assert any("UNSTABLE" in r["verdict"] for r in data["table2"])
+
+
+def test_bad_model_file_exits_2_naming_file_and_entry(capsys, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(Path(MODEL).read_text().replace("density = 7850.0", "density = -1.0"))
+    code, out, err = run(capsys, "modes", str(bad), "--speed", "0")
+    assert code == 2 and out == ""
+    assert str(bad) in err and "material.density" in err and "positive" in err
+
+
+def test_missing_model_file(capsys, tmp_path):
+    code, _, err = run(capsys, "mesh", str(tmp_path / "nope.toml"))
+    assert code == 2 and "nope.toml" in err and "cannot read" in err
