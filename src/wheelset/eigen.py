@@ -196,6 +196,12 @@ def modes(system: SecondOrderSystem, count: int = 8, options: EigenOptions = Eig
         Solver choice and its numerical parameters.
     damping : str
         Label of the damping used, carried into the result.
+
+    Notes
+    -----
+    A request for nearly all eigenvalues of a tiny model (``2*count + extra`` at least
+    the state dimension less two, where ARPACK cannot run) is solved densely whatever
+    ``options.method`` says: there the dense solution is the only one.
     """
     n_dof = system.M.shape[0]
     if count < 1:
@@ -232,12 +238,19 @@ def _select(system, lam, vec, count, options, damping) -> ModeSet:
     # A rigid-body DOF gives a Jordan pair of zero eigenvalues: keep one of each pair.
     rigid_idx = rigid_idx[np.argsort(np.abs(lam[rigid_idx]))][: (len(rigid_idx) + 1) // 2]
     idx = np.concatenate([rigid_idx, keep])
-    idx = idx[np.argsort(np.where(rigid[idx], 0.0, np.abs(lam[idx])), kind="stable")][:count]
+    idx = idx[np.argsort(np.where(rigid[idx], 0.0, np.abs(lam[idx])), kind="stable")]
+    # A degenerate pair cut in two by ``count`` is circularised whole, then cut: else the
+    # kept half is an arbitrary mix of the pair, classified "mixed".
+    take = min(count, len(idx))
+    last = lam[idx[take - 1]]
+    while take < len(idx) and abs(lam[idx[take]] - last) <= _CLUSTER_TOL * max(abs(last), 1.0):
+        take += 1
+    idx = idx[:take]
 
     values = lam[idx].copy()
     values[rigid[idx]] = 0.0 + 0.0j
-    shapes = vec[:n_dof, idx]
-    shapes = _circularise(values, shapes, system)
+    shapes = _circularise(values, vec[:n_dof, idx], system)[:, :count]
+    values = values[:count]
     shapes = shapes / _largest(shapes)
     kinds, whirl = classify(values, shapes, system)
     return ModeSet(eigenvalues=values, shapes=shapes, kinds=kinds, whirl=whirl,
@@ -251,7 +264,11 @@ def _largest(shapes: np.ndarray) -> np.ndarray:
     return np.where(ref == 0, 1.0, ref)
 
 
-def _circularise(values, shapes, system, rel_tol: float = 1e-7) -> np.ndarray:
+#: Relative distance within which eigenvalues are one degenerate cluster.
+_CLUSTER_TOL = 1e-7
+
+
+def _circularise(values, shapes, system, rel_tol: float = _CLUSTER_TOL) -> np.ndarray:
     """Within a cluster of equal eigenvalues (a lateral pair at zero speed), rotate the
     basis to the circular (forward/backward) modes, the eigenvectors of ``R``.
 
