@@ -1,0 +1,130 @@
+"""Shared helpers and fixtures: the default model file and small models built in memory.
+
+Test models are built from the dictionary a TOML file parses to, through
+:func:`wheelset.model.parse_model`, so every one of them passes the same validation as a
+user's file.
+"""
+
+from __future__ import annotations
+
+import os
+
+# The matrices here are small; a multi-threaded BLAS on a busy machine spends far longer
+# synchronising its threads than computing (a 200-state eigen-solution went from 0.06 s
+# to 4 s).  Set before numpy loads; a caller's own setting wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import copy  # noqa: E402
+import tomllib  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from wheelset.assembly import assemble, damping_spec, system_at  # noqa: E402
+from wheelset.eigen import EigenOptions, modes  # noqa: E402
+from wheelset.model import load_model, parse_model  # noqa: E402
+
+DEFAULT_MODEL_PATH = Path(__file__).resolve().parents[1] / "models" / "ru1sh_wheelset.toml"
+
+STEEL = {"youngs_modulus": 2.1e11, "shear_modulus": 8.076e10, "density": 7850.0}
+
+#: Radial stiffness that makes a bearing a pin for the test shafts [N/m]: the spring's
+#: share of the strain energy, ~ 4*E*J*beta^2/(k*L), is below 1e-9 for them.
+PIN_STIFFNESS = 1e14
+
+DENSE = EigenOptions(method="dense")
+ARNOLDI = EigenOptions(method="arnoldi")
+
+
+def shaft_dict(length: float = 1.0, diameter: float = 0.05, elements: int = 8, *,
+               density: float = STEEL["density"], disks=(), bearings=(),
+               damping: dict | None = None) -> dict:
+    """Model dictionary of one uniform solid shaft of ``elements`` equal elements
+    (disks and bearings placed on element boundaries keep them equal)."""
+    data = {
+        "name": "shaft",
+        "material": {**STEEL, "density": density},
+        "mesh": {"max_element_length": length / elements * (1.0 + 1e-9)},
+        "speed": {"max": 700.0},
+        "sections": [{"length": length, "outer_diameter": diameter}],
+        "disks": [dict(d) for d in disks],
+        "bearings": [dict(b) for b in bearings],
+    }
+    if damping is not None:
+        data["damping"] = dict(damping)
+    return data
+
+
+def shaft_model(*args, **kwargs):
+    """:func:`shaft_dict`, validated into a Model."""
+    return parse_model(shaft_dict(*args, **kwargs))
+
+
+def pin(name: str, position: float, **extra) -> dict:
+    """A bearing that restrains the two lateral deflections only: a pin."""
+    return {"name": name, "position": position, "radial_stiffness": PIN_STIFFNESS, **extra}
+
+
+def disk(name: str, position: float, mass: float, polar_inertia: float,
+         diametral_inertia: float) -> dict:
+    return {"name": name, "position": position, "mass": mass,
+            "polar_inertia": polar_inertia, "diametral_inertia": diametral_inertia}
+
+
+def model_modes(model, speed: float = 0.0, count: int = 12, damping: str = "none",
+                frame: str = "inertial", options: EigenOptions = DENSE):
+    """Lowest modes of a model at one speed."""
+    system = system_at(assemble(model), speed, damping_spec(model, damping), frame)
+    return modes(system, count, options)
+
+
+def of_kind(mode_set, *kinds: str) -> np.ndarray:
+    """Eigenvalues of the modes of the given kinds, lowest first."""
+    return np.array([lam for lam, k in zip(mode_set.eigenvalues, mode_set.kinds)
+                     if k in kinds])
+
+
+def pair_frequencies(mode_set) -> np.ndarray:
+    """Angular frequencies [rad/s] of the lateral modes at zero speed, one per
+    degenerate (forward, backward) pair."""
+    beta = of_kind(mode_set, "forward", "backward").imag
+    beta = beta[: len(beta) // 2 * 2]  # a pair cut in two by the mode count
+    np.testing.assert_allclose(beta[0::2], beta[1::2], rtol=1e-9,
+                               err_msg="lateral pairs are not degenerate at zero speed")
+    return beta[0::2]
+
+
+def rigid_count(mode_set) -> int:
+    return sum(k == "rigid" for k in mode_set.kinds)
+
+
+def observed_rate(elements, errors) -> float:
+    """Slope of log(error) over log(element length)."""
+    h = 1.0 / np.asarray(elements, float)
+    return np.polyfit(np.log(h), np.log(np.abs(errors)), 1)[0]
+
+
+@pytest.fixture(scope="session")
+def default_data() -> dict:
+    """The default model file as a dictionary (copy it before changing it)."""
+    return tomllib.loads(DEFAULT_MODEL_PATH.read_text())
+
+
+@pytest.fixture(scope="session")
+def default_model():
+    return load_model(DEFAULT_MODEL_PATH)
+
+
+@pytest.fixture(scope="session")
+def default_matrices(default_model):
+    return assemble(default_model)
+
+
+@pytest.fixture(scope="session")
+def coarse_default_model(default_data):
+    """The default wheelset on a coarse mesh: nodes at the key points, few between."""
+    data = copy.deepcopy(default_data)
+    data["mesh"]["max_element_length"] = 0.25
+    return parse_model(data)

@@ -1,0 +1,166 @@
+"""Complex eigen-analysis: frame identity, damping physics, solver agreement."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from scipy.optimize import brentq
+
+from conftest import ARNOLDI, DENSE, model_modes, of_kind
+from wheelset.assembly import assemble, damping_spec, system_at
+from wheelset.eigen import modes, state_matrix
+from wheelset.exceptions import FrameError
+from wheelset.model import parse_model
+
+SPEEDS = [pytest.param(w, id=f"W={w:g}") for w in (150.0, 450.0, 700.0)]
+DAMPINGS = ["rotating", "stationary"]
+
+#: R x = i*kappa*x of each kind of mode.
+KAPPA = {"forward": 1, "backward": -1, "torsional": 0, "axial": 0}
+
+
+def coarse_data(default_data, **bearing_changes) -> dict:
+    data = copy.deepcopy(default_data)
+    data["mesh"]["max_element_length"] = 0.25
+    for b in data["bearings"]:
+        b.update(bearing_changes)
+    return data
+
+
+@pytest.fixture(scope="module")
+def damped_bearings_model(default_data):
+    """The default wheelset, coarse mesh, with (stationary) bearing damping as well."""
+    return parse_model(coarse_data(default_data, radial_damping=2e5))
+
+
+@pytest.mark.parametrize("damping", DAMPINGS)
+@pytest.mark.parametrize("speed", SPEEDS)
+def test_rotating_frame_eigenvalues_are_the_fixed_ones_shifted(damped_bearings_model,
+                                                               speed, damping):
+    """lambda_rot = lambda_fixed - i*kappa*W: lateral modes shift by the spin speed,
+    torsional and axial ones do not, and the real parts (stability) are the same."""
+    fixed = model_modes(damped_bearings_model, speed, count=14, damping=damping)
+    matrices = assemble(damped_bearings_model)
+    rotating = sla.eigvals(state_matrix(system_at(
+        matrices, speed, damping_spec(damped_bearings_model, damping), "rotating")))
+    assert set(KAPPA) <= set(fixed.kinds), fixed.kinds
+    for lam, kind in zip(fixed.eigenvalues, fixed.kinds):
+        if kind == "rigid":
+            continue
+        predicted = lam - 1j * KAPPA[kind] * speed
+        nearest = rotating[np.argmin(np.abs(rotating - predicted))]
+        assert abs(nearest - predicted) <= 1e-8 * abs(lam), (kind, lam, nearest)
+
+
+@pytest.mark.parametrize("key", ["longitudinal_stiffness", "vertical_stiffness"])
+def test_anisotropic_bearings_refuse_the_rotating_frame(default_data, key):
+    model = parse_model(coarse_data(default_data, **{key: 3e12}))
+    matrices = assemble(model)
+    assert not matrices.isotropic
+    with pytest.raises(FrameError, match="isotropic"):
+        system_at(matrices, 100.0, damping_spec(model), "rotating")
+    inertial = modes(system_at(matrices, 100.0, damping_spec(model)), 4, DENSE)
+    assert np.all(np.isfinite(inertial.eigenvalues))
+    assert issubclass(FrameError, ValueError)
+
+
+def test_bearings_with_equal_directional_stiffnesses_are_isotropic(default_data):
+    model = parse_model(coarse_data(default_data, longitudinal_stiffness=6e12,
+                                    vertical_stiffness=6e12))
+    system_at(assemble(model), 100.0, damping_spec(model), "rotating")
+
+
+@pytest.mark.parametrize("speed", [0.0, 350.0, 700.0], ids=["W=0", "W=350", "W=700"])
+def test_torsional_damping_coefficient_is_b_omega_over_2(default_model, speed):
+    """Torsion has no gyroscopic or circulatory coupling (R x = 0), so it is a single
+    DOF with damping b*K: D = b*omega/2 with omega = |lambda|, the undamped frequency."""
+    b = default_model.damping.stiffness_coefficient
+    mode_set = model_modes(default_model, speed, count=6, damping="model", options=ARNOLDI)
+    torsion = [(lam, d) for lam, d, k in zip(mode_set.eigenvalues, mode_set.damping_ratio,
+                                             mode_set.kinds) if k == "torsional"]
+    assert torsion, mode_set.kinds
+    for lam, d in torsion:
+        assert abs(d - b * abs(lam) / 2) < 1e-6
+
+
+def first_forward(matrices, model, speed, damping):
+    mode_set = modes(system_at(matrices, speed, damping_spec(model, damping)), 6, ARNOLDI)
+    return of_kind(mode_set, "forward")[0]
+
+
+def test_rotating_damping_makes_the_forward_whirl_unstable_at_700(default_model,
+                                                                  default_matrices):
+    lam = first_forward(default_matrices, default_model, 700.0, "rotating")
+    assert lam.real > 0
+    assert lam.imag < 700.0, "unstable only above its critical speed"
+
+
+def test_rotating_damping_threshold_is_the_forward_critical_speed(default_model,
+                                                                  default_matrices):
+    """At the critical speed the forward orbit is frozen in the material, so the
+    material damping does no work: alpha changes sign exactly there."""
+    def mistuning(speed):
+        return first_forward(default_matrices, default_model, speed, "none").imag - speed
+
+    critical = brentq(mistuning, 100.0, 700.0, xtol=1e-9)
+    alpha = [first_forward(default_matrices, default_model, w, "rotating").real
+             for w in (0.99 * critical, critical, 1.01 * critical)]
+    assert alpha[0] < 0 < alpha[2]
+    assert abs(alpha[1]) < 1e-8 * critical
+
+
+@pytest.mark.parametrize("model_name", ["default", "coarse-default"])
+def test_stationary_damping_is_stable_at_every_speed(model_name, default_model,
+                                                     coarse_default_model):
+    """Every computed mode (all of them for the coarse mesh) has alpha <= 0 over a sweep
+    to 700 rad/s: damping that does not turn with the shaft cannot feed the whirl."""
+    model = {"default": default_model, "coarse-default": coarse_default_model}[model_name]
+    matrices = assemble(model)
+    options, count = (ARNOLDI, 10) if model_name == "default" else (DENSE, matrices.n_dof)
+    for speed in np.linspace(0.0, 700.0, 15):
+        mode_set = modes(system_at(matrices, speed, damping_spec(model, "stationary")),
+                         count, options)
+        assert mode_set.eigenvalues.real.max() <= 0.0, speed
+
+
+@pytest.fixture(scope="module", params=[0.0, 700.0], ids=["W=0", "W=700"])
+def both_solvers(request, default_model, default_matrices):
+    system = system_at(default_matrices, request.param, damping_spec(default_model))
+    return modes(system, 8, DENSE), modes(system, 8, ARNOLDI)
+
+
+def test_dense_and_arnoldi_agree(both_solvers):
+    dense, arnoldi = both_solvers
+    assert dense.kinds == arnoldi.kinds
+    scale = np.maximum(np.abs(dense.eigenvalues), 1.0)
+    assert np.max(np.abs(arnoldi.eigenvalues - dense.eigenvalues) / scale) < 1e-8
+
+
+def test_dense_and_arnoldi_find_the_same_shapes(both_solvers):
+    dense, arnoldi = both_solvers
+    for x, y, kind in zip(dense.shapes.T, arnoldi.shapes.T, dense.kinds):
+        mac = abs(np.vdot(x, y)) ** 2 / (np.vdot(x, x).real * np.vdot(y, y).real)
+        assert mac > 1 - 1e-8, kind
+
+
+def test_a_mode_does_not_depend_on_how_many_are_asked_for(default_model, default_matrices):
+    """At zero speed the lateral modes are degenerate pairs; a count that cuts a pair in
+    two still gets a circular (forward) mode, not an arbitrary mix of the pair."""
+    system = system_at(default_matrices, 0.0, damping_spec(default_model))
+    fewer, more = modes(system, 8, DENSE), modes(system, 9, DENSE)
+    assert fewer.kinds == more.kinds[:8] and fewer.kinds[-2:] == ("axial", "forward")
+    np.testing.assert_allclose(fewer.shapes, more.shapes[:, :8], atol=1e-9)
+
+
+def test_modes_are_ordered_by_magnitude_one_of_each_pair(both_solvers):
+    dense, _ = both_solvers
+    lam = dense.eigenvalues
+    assert len(dense) == 8
+    assert np.all(np.diff(np.abs(lam)) >= 0) and np.all(lam.imag >= 0)
+    np.testing.assert_allclose(dense.frequency_hz, lam.imag / (2 * np.pi))
+    nonzero = lam != 0
+    np.testing.assert_allclose(dense.damping_ratio[nonzero],
+                               -lam.real[nonzero] / np.abs(lam[nonzero]))
