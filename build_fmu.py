@@ -1,0 +1,102 @@
+"""Build, check and validate the wheelset FMU.
+
+    python build_fmu.py [MODEL] [--fmax HZ | --modes N] [-o build/NAME.fmu]
+
+Reduces the model (default ``models/ru1sh_wheelset.toml``), packages the FMU (atomically:
+a failed build leaves none), checks its model description with fmpy, validates it in
+the time domain against the full finite-element model, writes the report under
+``build/`` and prints the result table.  Exit status 0 when every target is met; 1 when a
+target is missed and 2 when the build itself fails, leaving no FMU in either case.
+
+The process ends with ``os._exit`` after flushing: the pythonfmu wrapper can abort at
+interpreter shutdown after FMUs have run in the process, and that must not turn a
+finished run into a failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import traceback
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
+
+from wheelset import statespace  # noqa: E402
+from wheelset.exceptions import ModelError, ReductionError  # noqa: E402
+from wheelset.fileio import write_text  # noqa: E402
+from wheelset.fmu import FmuBuildError, build_fmu, default_step, identifiers, reduce_for_fmu  # noqa: E402,E501
+from wheelset.fmu_validation import markdown, table, validate  # noqa: E402
+from wheelset.model import load_model  # noqa: E402
+from wheelset.plots import validation as plots  # noqa: E402
+from wheelset.reduction import ReductionOptions  # noqa: E402
+
+
+def parse(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("model", nargs="?", default="models/ru1sh_wheelset.toml")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--fmax", type=float, help="keep every elastic mode below HZ "
+                                                  "(default 500)")
+    group.add_argument("--modes", type=int, help="keep the lowest N elastic modes")
+    parser.add_argument("-o", "--output", help="FMU file (default build/<model name>.fmu)")
+    return parser.parse_args(argv)
+
+
+def run(argv) -> int:
+    args = parse(argv)
+    try:
+        model = load_model(args.model)
+        options = (ReductionOptions(fmax=None, modes=args.modes) if args.modes
+                   else ReductionOptions(fmax=args.fmax or 500.0))
+        reduced = reduce_for_fmu(model, options)
+    except (ModelError, ReductionError, OSError) as exc:
+        print(f"build_fmu: {exc}", file=sys.stderr)
+        return 2
+    target = Path(args.output or f"build/{model.name}.fmu")
+    out = target.parent
+    out.mkdir(parents=True, exist_ok=True)
+    # Built and validated under a temporary name; renamed onto the target only when
+    # every target is met, so a failed build leaves no FMU behind.
+    with tempfile.TemporaryDirectory(dir=out, prefix=f".{target.stem}.") as tmp:
+        candidate = Path(tmp) / target.name
+        try:
+            build_fmu(reduced, candidate, model.description)
+        except FmuBuildError as exc:
+            print(f"build_fmu: {exc}", file=sys.stderr)
+            return 2
+        _, identifier = identifiers(model.name)
+        print(f"built {target} (model identifier {identifier}, {reduced.n_states} states, "
+              f"default step {default_step(reduced):g} s); model description valid")
+        statespace.save(reduced, out / f"{model.name}_fmu_model.npz")
+        report = validate(str(candidate), model, reduced)
+        stem = f"{model.name}_fmu_validation"
+        figures = {
+            "Identified and FE poles": plots.pole_map(report, out / f"{stem}_poles.png").name,
+            "Time responses with fitted envelopes":
+                plots.responses(report, out / f"{stem}_responses.png").name,
+            "Pole errors": plots.pole_errors(report, out / f"{stem}_errors.png").name,
+        }
+        path = write_text(out / f"{stem}.md", markdown(report, figures, target.name))
+        print(table(report))
+        print(f"report: {path}")
+        if not report.passed:
+            print("validation FAILED, no FMU written:\n"
+                  + "\n".join(f"  {f}" for f in report.failures), file=sys.stderr)
+            return 1
+        os.replace(candidate, target)
+    print("validation passed: every target met")
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        code = run(sys.argv[1:])
+    except Exception:
+        traceback.print_exc()
+        code = 2
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)

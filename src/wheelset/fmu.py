@@ -1,0 +1,296 @@
+"""Package a reduced wheelset model as an FMI 2.0 co-simulation FMU (pythonfmu).
+
+Pipeline: :func:`reduce_for_fmu` (model file -> reduced model with its stability
+threshold) -> :func:`build_fmu` (slave script with a per-model module and class name,
+pythonfmu's builder with state handling, the finished model description, validation by
+fmpy, atomic rename).
+
+The FMU carries in its resources the reduced model (``.npz``), the module that reads it
+(:mod:`wheelset.statespace`) and the exact zero-order-hold stepping
+(:mod:`wheelset.stepping`); the slave (``fmu_src/wheelset_slave.py``) maps the FMI
+variables onto them and holds no physics.
+
+The model description is finished here, because pythonfmu writes neither units nor
+dependencies: ``UnitDefinitions``, the unit and description of every variable, a
+``ModelStructure`` whose outputs list their true dependencies (an output depends on a
+force input directly only where the feedthrough ``D`` is non-zero), the
+``InitialUnknowns`` and a ``DefaultExperiment``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from . import statespace, stepping
+from .exceptions import ReductionError
+from .fileio import atomic_path
+from .model import Model
+from .reduction import ReductionOptions, reduce_model, reduced_stability_threshold
+from .statespace import ReducedModel
+
+SLAVE_TEMPLATE = Path(__file__).resolve().parents[2] / "fmu_src" / "wheelset_slave.py"
+MODEL_FILE = "reduced_model.npz"
+_TEMPLATE_CLASS = "class WheelsetSlave(Fmi2Slave):"
+_TEMPLATE_INTERFACE = 'INTERFACE = json.loads("{}")  # written by the build'
+
+#: SI base-unit exponents of every unit the FMU uses (FMI 2.0 ``BaseUnit`` attributes).
+BASE_UNITS = {
+    "m": {"m": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+}
+_AXES = {"x": "track x (longitudinal, direction of travel)",
+         "y": "track y (lateral, towards the left wheel)",
+         "z": "track z (vertical, up)"}
+#: Child order of ``fmiModelDescription`` in the FMI 2.0 schema.
+_SCHEMA_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
+                 "LogCategories", "DefaultExperiment", "VendorAnnotations",
+                 "ModelVariables", "ModelStructure")
+
+
+class FmuBuildError(RuntimeError):
+    """The FMU could not be built, or its model description does not validate."""
+
+
+@dataclass(frozen=True)
+class FmuOptions:
+    """Choices of the FMU build.
+
+    Attributes
+    ----------
+    samples_per_period : float
+        The default experiment's step resolves the fastest oscillating retained mode
+        with this many steps per period.
+    stop_time : float
+        Default experiment length [s].
+    feedthrough_tolerance : float
+        ``|D_ij|`` above this times ``max |D|`` counts as a direct dependency.
+    """
+
+    samples_per_period: float = 20.0
+    stop_time: float = 1.0
+    feedthrough_tolerance: float = 0.0
+
+
+def identifiers(model_name: str) -> tuple[str, str]:
+    """``(module, class)`` names of a model's slave, e.g. ``("wheelset_ru1sh",
+    "WheelsetRu1sh")``; the class name is also the FMU's model identifier.
+
+    Examples
+    --------
+    >>> identifiers("ru1sh")
+    ('wheelset_ru1sh', 'WheelsetRu1sh')
+    >>> identifiers("RU1-Sh new")
+    ('wheelset_ru1_sh_new', 'WheelsetRu1ShNew')
+    """
+    words = [w for w in re.split(r"[^0-9A-Za-z]+", model_name) if w]
+    if not words:
+        raise ValueError(f"model name {model_name!r}: needs at least one letter or digit "
+                         "to name the FMU")
+    module = "wheelset_" + "_".join(w.lower() for w in words)
+    return module, "Wheelset" + "".join(w[:1].upper() + w[1:].lower() for w in words)
+
+
+def reduce_for_fmu(model: Model, options: ReductionOptions = ReductionOptions(),
+                   progress: bool = False) -> ReducedModel:
+    """The reduced model of ``model`` with its stability threshold (nan if stable up to
+    ``speed.max``), as the FMU ships it."""
+    reduced = reduce_model(model, options).reduced
+    threshold = reduced_stability_threshold(reduced, model.speed_max, progress=progress)
+    return replace(reduced, stability_threshold=math.nan if threshold is None else threshold)
+
+
+def default_step(reduced: ReducedModel, samples_per_period: float = 20.0) -> float:
+    """Default communication step [s]: ``samples_per_period`` steps per period of the
+    fastest oscillating mode of ``A(W)`` over ``W`` in ``{0, speed_max}``, rounded down
+    to 1, 2 or 5 times a power of ten."""
+    beta = max(float(np.max(np.abs(reduced.eigenvalues(w).imag)))
+               for w in (0.0, reduced.speed_max))
+    h = 2.0 * math.pi / (samples_per_period * beta)
+    decade = 10.0 ** math.floor(math.log10(h))
+    return max(m for m in (1.0, 2.0, 5.0) if m * decade <= h * (1 + 1e-12)) * decade
+
+
+def port_description(name: str) -> str:
+    """A sentence for a port of :mod:`wheelset.ports` from its name."""
+    kind, rest = name.split("_", 1)
+    if kind == "phi":
+        return (f"elastic torsion angle of {rest} about the axle, from the inertia-weighted "
+                "mean rotation of the wheelset")
+    where, axis = rest.rsplit("_", 1)
+    if kind == "F" and where.endswith("wheel"):
+        return f"contact force on {where} at its contact point, {_AXES[axis]}"
+    if kind == "F":
+        return f"force of the axle on the axle box through {where}, {_AXES[axis]}"
+    return f"elastic displacement of the {where} contact point, {_AXES[axis]}"
+
+
+def interface(reduced: ReducedModel, description: str = "") -> dict:
+    """What the slave needs besides its resources: ports, parameters, limits."""
+    def ports(names, units):
+        return [dict(name=n, unit=u, description=port_description(n))
+                for n, u in zip(names, units)]
+
+    return dict(
+        description=description or f"wheelset {reduced.metadata.get('model_name', '')}",
+        inputs=ports(reduced.input_names, reduced.input_units),
+        outputs=ports(reduced.output_names, reduced.output_units),
+        parameters=dict(damping_mass_coefficient=reduced.damping_mass_coefficient,
+                        damping_stiffness_coefficient=reduced.damping_stiffness_coefficient),
+        speed_max=reduced.speed_max, stability_threshold=reduced.stability_threshold,
+        feedthrough=bool(np.any(reduced.D != 0.0)), model_file=MODEL_FILE,
+        modules=dict(statespace="statespace.py", stepping="stepping.py"))
+
+
+def slave_source(model_name: str, data: dict) -> str:
+    """The slave script of one model: the template with its class name and interface."""
+    text = SLAVE_TEMPLATE.read_text(encoding="utf-8")
+    _, class_name = identifiers(model_name)
+    for marker in (_TEMPLATE_CLASS, _TEMPLATE_INTERFACE):
+        if text.count(marker) != 1:
+            raise FmuBuildError(f"{SLAVE_TEMPLATE}: expected the line {marker!r} once")
+    text = text.replace(_TEMPLATE_CLASS, f"class {class_name}(Fmi2Slave):")
+    return text.replace(_TEMPLATE_INTERFACE,
+                        f"INTERFACE = json.loads({json.dumps(data, sort_keys=True)!r})")
+
+
+def variable_info(reduced: ReducedModel) -> dict[str, dict[str, str]]:
+    """``{name: {"unit", "description"}}`` of every FMU variable."""
+    info = {"omega": dict(unit="rad/s", description="spin speed of the axle (scheduling "
+                                                    "input of A(omega))")}
+    data = interface(reduced)
+    for port in data["inputs"] + data["outputs"]:
+        info[port["name"]] = dict(unit=port["unit"], description=port["description"])
+    info["damping_mass_coefficient"] = dict(
+        unit="1/s", description="a of the shaft damping a*M_s + b*K_s; changing it "
+                                "re-derives the damping")
+    info["damping_stiffness_coefficient"] = dict(
+        unit="s", description="b of the shaft damping a*M_s + b*K_s; changing it "
+                              "re-derives the damping")
+    return info
+
+
+def output_dependencies(reduced: ReducedModel, tolerance: float = 0.0) -> dict[str, list[str]]:
+    """The inputs each output depends on directly: those with ``D != 0``.
+
+    Through the state every output depends on every input's past, which is not a direct
+    dependency; only the feedthrough ``D`` is.
+    """
+    scale = float(np.max(np.abs(reduced.D), initial=0.0))
+    direct = np.abs(reduced.D) > tolerance * scale if scale > 0 else np.zeros(reduced.D.shape,
+                                                                               bool)
+    return {out: [reduced.input_names[j] for j in np.flatnonzero(direct[i])]
+            for i, out in enumerate(reduced.output_names)}
+
+
+def finish_model_description(xml: bytes, reduced: ReducedModel, step: float,
+                             options: FmuOptions = FmuOptions()) -> bytes:
+    """pythonfmu's model description with units, descriptions, model structure and the
+    default experiment, its children in schema order."""
+    root = ET.fromstring(xml)
+    variables = list(root.find("ModelVariables").findall("ScalarVariable"))
+    index = {sv.get("name"): str(i + 1) for i, sv in enumerate(variables)}
+    info = variable_info(reduced)
+    missing = sorted(set(index) - set(info))
+    if missing:
+        raise FmuBuildError(f"model description: no unit or description for {missing}")
+    for sv in variables:
+        name = sv.get("name")
+        sv.set("description", info[name]["description"])
+        real = sv.find("Real")
+        real.set("unit", info[name]["unit"])
+        if sv.get("causality") == "output":
+            real.attrib.pop("start", None)  # outputs are calculated: no start value
+    for tag in ("UnitDefinitions", "DefaultExperiment", "ModelStructure"):
+        for old in root.findall(tag):
+            root.remove(old)
+    units = ET.SubElement(root, "UnitDefinitions")
+    for unit in sorted({v["unit"] for v in info.values()}):
+        ET.SubElement(ET.SubElement(units, "Unit", name=unit), "BaseUnit",
+                      {k: str(v) for k, v in BASE_UNITS[unit].items()})
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0",
+                  stopTime=repr(float(options.stop_time)), stepSize=repr(float(step)))
+    structure = ET.SubElement(root, "ModelStructure")
+    depends = output_dependencies(reduced, options.feedthrough_tolerance)
+    outputs = ET.SubElement(structure, "Outputs")
+    initial = ET.SubElement(structure, "InitialUnknowns")
+    for name in reduced.output_names:  # declared in this order, so ascending index
+        deps = sorted(depends[name], key=lambda n: int(index[n]))
+        refs = " ".join(index[d] for d in deps)
+        ET.SubElement(outputs, "Unknown", index=index[name], dependencies=refs,
+                      dependenciesKind=" ".join("constant" for _ in deps))
+        ET.SubElement(initial, "Unknown", index=index[name], dependencies=refs)
+    children = sorted(root, key=lambda c: _SCHEMA_ORDER.index(c.tag))
+    for child in list(root):
+        root.remove(child)
+    root.extend(children)
+    ET.indent(root, "  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _replace_member(fmu: Path, member: str, data: bytes, target: Path) -> None:
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as z:
+        for item in zin.infolist():
+            if item.filename != member:
+                z.writestr(item, zin.read(item.filename))
+        z.writestr(member, data)
+
+
+def build_fmu(reduced: ReducedModel, target: str | Path, description: str = "",
+              options: FmuOptions = FmuOptions()) -> Path:
+    """Build the FMU of ``reduced`` at ``target``, atomically: a failed build leaves no
+    file (and an existing one untouched).
+
+    Raises
+    ------
+    FmuBuildError
+        When pythonfmu fails or ``fmpy.validation.validate_fmu`` reports any problem.
+    """
+    from fmpy.validation import validate_fmu
+    from pythonfmu import FmuBuilder
+
+    name = reduced.metadata.get("model_name", "")
+    module, _ = identifiers(name)
+    step = default_step(reduced, options.samples_per_period)
+    with tempfile.TemporaryDirectory(prefix="wheelset_fmu_") as tmp:
+        work = Path(tmp)
+        script = work / f"{module}.py"
+        script.write_text(slave_source(name, interface(reduced, description)), "utf-8")
+        files = [statespace.save(reduced, work / MODEL_FILE)]
+        for source in (statespace, stepping):
+            files.append(Path(shutil.copy2(source.__file__, work / Path(source.__file__).name)))
+        raw = work / "raw.fmu"
+        try:
+            FmuBuilder.build_FMU(script, dest=raw, project_files=files,
+                                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        except Exception as exc:
+            raise FmuBuildError(f"pythonfmu could not build {target}: {exc}") from exc
+        with zipfile.ZipFile(raw) as z:
+            xml = finish_model_description(z.read("modelDescription.xml"), reduced, step,
+                                           options)
+        with atomic_path(target) as tmp_fmu:
+            _replace_member(raw, "modelDescription.xml", xml, tmp_fmu)
+            problems = validate_fmu(str(tmp_fmu))
+            if problems:
+                raise FmuBuildError(f"{target}: the model description does not validate:\n"
+                                    + "\n".join(f"  - {p}" for p in problems))
+    return Path(target)
+
+
+def check_model(reduced: ReducedModel) -> None:
+    """Refuse a reduced model the FMU cannot carry (no force input, no output)."""
+    if not reduced.input_names or not reduced.output_names:
+        raise ReductionError("the reduced model has no input or no output port for the FMU")

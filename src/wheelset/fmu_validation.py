@@ -1,0 +1,286 @@
+"""Time-domain validation of a wheelset FMU against the full finite-element model.
+
+At each validation speed (0, ``speed_max/2``, ``speed_max``, and midway between the
+stability threshold and ``speed_max`` when the threshold lies in the range) the FMU is
+simulated by ``fmpy.simulate_fmu`` with the speed held and a short rectangular force
+pulse on every wheel input (different amplitudes and signs, so that symmetric and
+antisymmetric modes, both planes and torsion are all excited).  The poles are identified
+from the outputs alone by ERA over all outputs together (:mod:`wheelset.identify`), on
+the free response that starts ``settle`` after the pulse, and matched to the full FE
+eigenvalues at that speed.  Targets, for every elastic FE mode below ``fmax/2`` that the
+pulse makes observable (identified amplitude above ``observable``): frequency within
+``frequency_target`` relative, decay (or growth) rate within ``decay_target`` relative.
+
+Above the stability threshold the forward whirl grows; its growth rate is identified and
+checked like any decay rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .assembly import assemble, damping_spec, system_at
+from .eigen import EigenOptions, modes
+from .identify import EraOptions, IdentifiedPoles, era
+from .model import Model
+from .statespace import ReducedModel
+
+
+@dataclass(frozen=True)
+class ValidationOptions:
+    """Numerical choices of the validation.
+
+    Attributes
+    ----------
+    duration : float
+        Simulated time per speed [s].
+    sample_interval : float
+        Communication step and sample interval [s]; its Nyquist frequency must lie above
+        every retained oscillating mode.
+    pulse_duration : float
+        Length of the rectangular force pulse [s].
+    pulse_force : float
+        Its largest amplitude [N].
+    settle : float
+        Time from the end of the pulse to the first sample used [s], so that the
+        strongly damped high modes have died out.
+    frequency_target, decay_target : float
+        Relative error targets.
+    observable : float
+        Identified relative amplitude below which a mode counts as not excited.
+    era : EraOptions
+    eigen : EigenOptions
+    """
+
+    duration: float = 0.3
+    sample_interval: float = 1e-4
+    pulse_duration: float = 1e-3
+    pulse_force: float = 1e4
+    settle: float = 4e-3
+    frequency_target: float = 1e-3
+    decay_target: float = 1e-2
+    observable: float = 1e-6
+    era: EraOptions = EraOptions()
+    eigen: EigenOptions = EigenOptions()
+
+
+@dataclass(frozen=True)
+class PoleMatch:
+    """One FE mode and the identified pole nearest to it."""
+
+    fe: complex  #: full FE eigenvalue [1/s, rad/s]
+    identified: complex  #: nearest identified pole [1/s, rad/s]
+    kind: str  #: FE mode kind
+    amplitude: float  #: identified relative amplitude
+    frequency_error: float  #: |beta_id - beta_fe| / beta_fe
+    decay_error: float  #: |alpha_id - alpha_fe| / |alpha_fe|
+    checked: bool  #: observable, so held to the targets
+    passed: bool
+
+
+@dataclass(frozen=True)
+class SpeedValidation:
+    """The validation at one speed, with its time response for the plots."""
+
+    speed: float  #: [rad/s]
+    matches: tuple[PoleMatch, ...]
+    fit: IdentifiedPoles
+    time: np.ndarray = field(repr=False)  #: [s]
+    outputs: np.ndarray = field(repr=False)  #: shape (N, p), the FMU's outputs
+    first_sample: int = 0  #: index of the first sample given to ERA
+
+    @property
+    def passed(self) -> bool:
+        return all(m.passed for m in self.matches)
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    """Every speed's validation and the targets."""
+
+    speeds: tuple[SpeedValidation, ...]
+    output_names: tuple[str, ...]
+    output_units: tuple[str, ...]
+    band: float  #: fmax of the reduction [Hz]; modes below band/2 are checked
+    threshold: float  #: stability threshold of the FMU's model [rad/s] (nan: none)
+    options: ValidationOptions
+
+    @property
+    def passed(self) -> bool:
+        return all(s.passed for s in self.speeds)
+
+    @property
+    def failures(self) -> list[str]:
+        """One line per missed target."""
+        out = []
+        for s in self.speeds:
+            for m in s.matches:
+                if m.checked and not m.passed:
+                    out.append(f"omega = {s.speed:g} rad/s, FE mode {m.fe:.6g} ({m.kind}): "
+                               f"frequency error {m.frequency_error:.2e}, decay-rate error "
+                               f"{m.decay_error:.2e}")
+        return out
+
+
+def validation_speeds(reduced: ReducedModel) -> tuple[float, ...]:
+    """0, ``speed_max/2``, ``speed_max``, and midway between the stability threshold and
+    ``speed_max`` when the threshold lies below ``speed_max`` [rad/s]."""
+    top = reduced.speed_max
+    speeds = [0.0, top / 2, top]
+    threshold = reduced.stability_threshold
+    if math.isfinite(threshold) and threshold < top:
+        speeds.insert(2, 0.5 * (threshold + top))
+    return tuple(speeds)
+
+
+def fe_eigenvalues(model: Model, speed: float, band: float, matrices=None,
+                   options: EigenOptions = EigenOptions()) -> tuple[np.ndarray, tuple]:
+    """The full FE model's elastic eigenvalues below ``band/2`` [Hz] at ``speed``, one of
+    each conjugate pair, with their kinds."""
+    matrices = assemble(model) if matrices is None else matrices
+    system = system_at(matrices, speed, damping_spec(model))
+    count = 8
+    while True:
+        found = modes(system, count, options)
+        if np.abs(found.eigenvalues[-1]) > np.pi * band or count >= 2 * matrices.n_dof:
+            break
+        count *= 2
+    keep = [(lam, kind) for lam, kind in zip(found.eigenvalues, found.kinds)
+            if kind != "rigid" and abs(lam) < np.pi * band]
+    return np.array([k[0] for k in keep]), tuple(k[1] for k in keep)
+
+
+def pulse_input(input_names, speed: float, options: ValidationOptions) -> np.ndarray:
+    """fmpy input signal: ``omega`` held at ``speed``, a rectangular pulse of distinct
+    amplitude and sign on every force input (amplitudes ``pulse_force * (1 - 0.13 j)``)."""
+    t_end = options.pulse_duration
+    times = np.array([0.0, t_end, t_end, options.duration])
+    on = np.array([1.0, 1.0, 0.0, 0.0])
+    signal = np.zeros(len(times), dtype=[("time", float), ("omega", float)]
+                      + [(name, float) for name in input_names])
+    signal["time"] = times
+    signal["omega"] = speed
+    for j, name in enumerate(input_names):
+        signal[name] = on * options.pulse_force * (1.0 - 0.13 * j) * (-1.0) ** j
+    return signal
+
+
+def simulate(fmu_path: str, reduced: ReducedModel, speed: float,
+             options: ValidationOptions) -> tuple[np.ndarray, np.ndarray]:
+    """``(time, outputs)`` of the FMU under :func:`pulse_input` (fmpy, co-simulation)."""
+    from fmpy import simulate_fmu
+
+    result = simulate_fmu(str(fmu_path), stop_time=options.duration,
+                          output_interval=options.sample_interval,
+                          input=pulse_input(reduced.input_names, speed, options),
+                          output=list(reduced.output_names))
+    outputs = np.column_stack([result[name] for name in reduced.output_names])
+    if len(result) < round(options.duration / options.sample_interval):
+        raise RuntimeError(f"{fmu_path}: the simulation at omega = {speed:g} rad/s stopped "
+                           f"at t = {result['time'][-1]:g} s")
+    return result["time"], outputs
+
+
+def match_poles(fe: np.ndarray, kinds, fit: IdentifiedPoles,
+                options: ValidationOptions) -> tuple[PoleMatch, ...]:
+    """Each FE eigenvalue with the nearest identified pole, errors and verdict."""
+    out = []
+    for lam, kind in zip(fe, kinds):
+        j = int(np.argmin(np.abs(fit.poles - lam)))
+        pole, amplitude = fit.poles[j], float(fit.relative_amplitude[j])
+        df = abs(pole.imag - lam.imag) / abs(lam.imag)
+        da = abs(pole.real - lam.real) / abs(lam.real)
+        checked = amplitude >= options.observable
+        ok = df <= options.frequency_target and da <= options.decay_target
+        out.append(PoleMatch(fe=complex(lam), identified=complex(pole), kind=kind,
+                             amplitude=amplitude, frequency_error=float(df),
+                             decay_error=float(da), checked=checked,
+                             passed=ok or not checked))
+    return tuple(out)
+
+
+def validate(fmu_path: str, model: Model, reduced: ReducedModel,
+             options: ValidationOptions = ValidationOptions(),
+             speeds: tuple[float, ...] | None = None) -> ValidationReport:
+    """Simulate, identify and compare at every validation speed (see the module doc)."""
+    band = float(reduced.metadata["fmax_hz"])
+    nyquist = 0.5 / options.sample_interval
+    if nyquist <= band:
+        raise ValueError(f"sample_interval: Nyquist frequency {nyquist:g} Hz is not above "
+                         f"the reduction band {band:g} Hz")
+    matrices = assemble(model)
+    results = []
+    for speed in validation_speeds(reduced) if speeds is None else speeds:
+        time, outputs = simulate(fmu_path, reduced, speed, options)
+        first = int(round((options.pulse_duration + options.settle) / options.sample_interval))
+        fit = era(outputs[first:], options.sample_interval, options.era)
+        fe, kinds = fe_eigenvalues(model, speed, band, matrices, options.eigen)
+        results.append(SpeedValidation(speed=float(speed),
+                                       matches=match_poles(fe, kinds, fit, options),
+                                       fit=fit, time=time, outputs=outputs,
+                                       first_sample=first))
+    return ValidationReport(speeds=tuple(results), output_names=reduced.output_names,
+                            output_units=reduced.output_units, band=band,
+                            threshold=reduced.stability_threshold, options=options)
+
+
+def table(report: ValidationReport) -> str:
+    """The result table (markdown): every FE mode, its identified pole and the errors."""
+    o = report.options
+    lines = [f"| omega [rad/s] | kind | FE alpha [1/s] | FE f [Hz] | identified alpha [1/s] | "
+             f"identified f [Hz] | f error (<= {o.frequency_target:g}) | alpha error "
+             f"(<= {o.decay_target:g}) | amplitude | result |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for s in report.speeds:
+        for m in s.matches:
+            verdict = "pass" if m.passed else "FAIL"
+            if not m.checked:
+                verdict = "not excited"
+            lines.append(
+                f"| {s.speed:g} | {m.kind} | {m.fe.real:.5f} | {m.fe.imag / (2 * np.pi):.4f} | "
+                f"{m.identified.real:.5f} | {m.identified.imag / (2 * np.pi):.4f} | "
+                f"{m.frequency_error:.1e} | {m.decay_error:.1e} | {m.amplitude:.2f} | "
+                f"{verdict} |")
+    return "\n".join(lines)
+
+
+def markdown(report: ValidationReport, figures: dict[str, str], fmu_name: str) -> str:
+    """The validation report: method, table, verdict and figures."""
+    o = report.options
+    threshold = ("none up to speed.max" if not math.isfinite(report.threshold)
+                 else f"{report.threshold:.2f} rad/s (speeds above it are unstable: growth "
+                      "rates are identified and checked)")
+    verdict = "every target met" if report.passed else "TARGETS MISSED:\n\n" + "\n".join(
+        f"- {f}" for f in report.failures)
+    body = [
+        f"# Time-domain validation of {fmu_name}",
+        "",
+        f"The FMU was simulated by `fmpy.simulate_fmu` at each speed for {o.duration:g} s with "
+        f"a communication step of {o.sample_interval:g} s, excited by a {o.pulse_duration:g} s "
+        f"rectangular force pulse (up to {o.pulse_force:g} N, a different amplitude and sign "
+        "on every wheel input). Its poles were identified from the outputs alone by the "
+        "eigensystem realization algorithm over all outputs together (RMS-scaled, model "
+        "order from the Hankel singular values), on the free response from "
+        f"{o.settle:g} s after the pulse, and matched to the full finite-element eigenvalues "
+        f"at that speed. Checked: every elastic FE mode below fmax/2 = {report.band / 2:g} Hz "
+        f"that the pulse excites (identified relative amplitude >= {o.observable:g}).",
+        "",
+        f"Stability threshold of the model: {threshold}.",
+        "",
+        f"Result: {verdict}",
+        "",
+        table(report),
+        "",
+        "| omega [rad/s] | identified order | Hankel singular value at the cut |",
+        "|---:|---:|---:|",
+    ]
+    for s in report.speeds:
+        cut = s.fit.singular_values[s.fit.order - 1]
+        body.append(f"| {s.speed:g} | {s.fit.order} | {cut:.1e} |")
+    body.append("")
+    for title, path in figures.items():
+        body += [f"## {title}", "", f"![{title}]({path})", ""]
+    return "\n".join(body)
