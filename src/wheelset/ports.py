@@ -1,0 +1,159 @@
+"""Track-frame ports of a wheelset: contact points of the wheels and bearing forces.
+
+Frames
+------
+Axle frame (:mod:`wheelset.elements`): ``x`` along the axle from its left end, node DOFs
+``[u, v, w, phi, theta, psi]``.  Track frame (PHYSICS.md): ``x_t`` longitudinal
+(direction of travel), ``y_t`` lateral, ``z_t`` vertical up, right-handed.  The axle
+lies across the track with its left end on the left, so ``y_t`` points from the right
+wheel to the left one, against the axle ``x``::
+
+    axle x = -y_t,   axle y = x_t,   axle z = z_t        (track d = (d_y, -d_x, d_z))
+
+Contact point kinematics
+------------------------
+The contact point of a wheel lies ``contact_offset = a`` along the axle from the wheel
+centre and ``rolling_radius = r`` below it, ``rho = (a, 0, -r)`` in the axle frame.  It
+moves with the rigid wheel, ``d = t + rotation x rho`` with the rotation vector
+``(phi, theta, psi)``::
+
+    d_axle = (u - r*theta,  v + a*psi + r*phi,  w - a*theta)
+    d_track = (v + a*psi + r*phi,  -u + r*theta,  w - a*theta)
+
+so a row ``S`` (3 x 6) maps the wheel node's DOFs to the track-frame displacement.  A
+contact force ``F`` (track frame) loads the node with ``S^T F`` (virtual work), which
+makes force and displacement at one point reciprocal: a longitudinal force twists the
+axle (torque ``r*F_x``), a lateral one pushes it axially and bends it (moment ``r*F_y``).
+
+Bearing forces
+--------------
+The force that the axle exerts on the axle box through bearing ``j``: its spring and
+damper force, ``k*q + c*q'`` on the bearing node's ``(u, v, w)``, in the track frame.  The
+box is the fixed reference of the bearing spring.
+
+Torsion outputs
+---------------
+``phi_{wheel}`` is the wheel node's ``phi`` of the elastic displacement.  With inertia
+relief (see :mod:`wheelset.reduction`) the elastic displacement is M-orthogonal to the
+rigid spin, so ``phi`` is measured from the polar-inertia-weighted mean rotation angle of
+the whole wheelset (shaft and disks), not from a point of the axle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .assembly import Mesh
+from .elements import DOFS_PER_NODE, PHI, PSI, THETA, U, V, W
+from .elements import bearing as bearing_element
+from .exceptions import ReductionError
+from .model import Model
+
+#: Track axis -> (axle DOF, sign) for translations: track x = axle y, y = -axle x, z = axle z.
+TRACK_AXES = ("x", "y", "z")
+_TRACK_FROM_AXLE = ((V, 1.0), (U, -1.0), (W, 1.0))
+
+
+@dataclass(frozen=True)
+class Ports:
+    """Linear maps between the FE DOFs and the named ports.
+
+    Attributes
+    ----------
+    input_map : ndarray, shape (n_dof, m)
+        Nodal load of a unit force on each input port.
+    displacement_map : ndarray, shape (p, n_dof)
+        Part of each output proportional to the displacement ``q``.
+    velocity_map : ndarray, shape (p, n_dof)
+        Part of each output proportional to the velocity ``q'`` (bearing dampers).
+    input_names, input_units, output_names, output_units : tuple of str
+    """
+
+    input_map: np.ndarray
+    displacement_map: np.ndarray
+    velocity_map: np.ndarray
+    input_names: tuple[str, ...]
+    input_units: tuple[str, ...]
+    output_names: tuple[str, ...]
+    output_units: tuple[str, ...]
+
+
+def contact_kinematics(rolling_radius: float, contact_offset: float) -> np.ndarray:
+    """``S`` (3 x 6): wheel node DOFs -> track-frame displacement of its contact point.
+
+    Parameters
+    ----------
+    rolling_radius : float
+        r, contact point below the wheel centre [m].
+    contact_offset : float
+        a, contact point along the axle x from the wheel centre [m].
+
+    Examples
+    --------
+    >>> S = contact_kinematics(0.5, 0.1)
+    >>> S @ [0, 0, 0, 1e-3, 0, 0]          # twist phi: the contact point moves along x_t
+    array([0.0005, 0.    , 0.    ])
+    """
+    r, a = rolling_radius, contact_offset
+    s = np.zeros((3, DOFS_PER_NODE))
+    s[0, V], s[0, PSI], s[0, PHI] = 1.0, a, r  # x_t = axle y
+    s[1, U], s[1, THETA] = -1.0, r  # y_t = -axle x
+    s[2, W], s[2, THETA] = 1.0, -a  # z_t = axle z
+    return s
+
+
+def bearing_force_map(stiffness: np.ndarray) -> np.ndarray:
+    """3 x 6 rows of the track-frame force ``(F_x, F_y, F_z)`` from a 6 x 6 diagonal
+    bearing matrix (stiffness or damping) on ``(u, v, w)``."""
+    rows = np.zeros((3, DOFS_PER_NODE))
+    for i, (dof, sign) in enumerate(_TRACK_FROM_AXLE):
+        rows[i] = sign * stiffness[dof]
+    return rows
+
+
+def build_ports(model: Model, mesh: Mesh) -> Ports:
+    """The ports of a model: inputs ``F_{wheel}_{x,y,z}`` [N]; outputs
+    ``d_{wheel}_{x,y,z}`` [m], ``phi_{wheel}`` [rad], ``F_{bearing}_{x,y,z}`` [N].
+
+    Raises
+    ------
+    ReductionError
+        When the model has no wheel (no disk with a ``rolling_radius``): no input port.
+    """
+    wheels = [(d, node) for d, node in zip(model.disks, mesh.disk_nodes) if d.is_wheel]
+    if not wheels:
+        raise ReductionError(f"{model.source}: the model has no wheel (a disk with "
+                             "rolling_radius), so the reduced model would have no force "
+                             "input port")
+    n = mesh.n_dof
+    inputs, in_names = [], []
+    outputs_q, outputs_v, out_names, out_units = [], [], [], []
+
+    def place(rows: np.ndarray, node: int) -> np.ndarray:
+        full = np.zeros((rows.shape[0], n))
+        full[:, DOFS_PER_NODE * node:DOFS_PER_NODE * (node + 1)] = rows
+        return full
+
+    for disk, node in wheels:
+        s = place(contact_kinematics(disk.rolling_radius, disk.contact_offset), node)
+        inputs.append(s.T)
+        in_names += [f"F_{disk.name}_{axis}" for axis in TRACK_AXES]
+        twist = np.zeros((1, DOFS_PER_NODE))
+        twist[0, PHI] = 1.0
+        outputs_q += [s, place(twist, node)]
+        outputs_v.append(np.zeros((4, n)))
+        out_names += [f"d_{disk.name}_{axis}" for axis in TRACK_AXES] + [f"phi_{disk.name}"]
+        out_units += ["m", "m", "m", "rad"]
+    for b, node in zip(model.bearings, mesh.bearing_nodes):
+        k = bearing_element.stiffness(b.stiffness_y, b.stiffness_z, b.axial_stiffness)
+        c = bearing_element.damping(b.radial_damping)
+        outputs_q.append(place(bearing_force_map(k), node))
+        outputs_v.append(place(bearing_force_map(c), node))
+        out_names += [f"F_{b.name}_{axis}" for axis in TRACK_AXES]
+        out_units += ["N"] * 3
+    return Ports(input_map=np.hstack(inputs), displacement_map=np.vstack(outputs_q),
+                 velocity_map=np.vstack(outputs_v), input_names=tuple(in_names),
+                 input_units=("N",) * len(in_names), output_names=tuple(out_names),
+                 output_units=tuple(out_units))

@@ -1,0 +1,403 @@
+"""The reduced wheelset model: a speed-affine state-space system with named ports, and
+its ``.npz`` file format.
+
+Fixed (inertial) frame, spin speed ``W`` [rad/s] as the scheduling parameter::
+
+    x' = A(W) x + B u,    y = C x + D u,    A(W) = A0 + W*A1
+
+The state is ``x = [eta, eta']``, the generalised coordinates of a Ritz basis ``T``
+(``q = T eta``, see :mod:`wheelset.reduction`) and their rates.  The projected second-
+order matrices are kept (``mass``, ``stiffness``, ``gyroscopic``, ``bearing_damping`` and
+the shaft's ``shaft_mass``, ``shaft_stiffness`` with their products with the rotation
+generator), so :meth:`ReducedModel.with_damping` re-derives ``A0``, ``A1`` for other
+damping coefficients without the finite-element model.
+
+This module is shipped alone inside the FMU and imported there by path: it imports only
+numpy, scipy and the standard library.  It deliberately has no ``from __future__ import
+annotations``: string annotations make :func:`dataclasses.dataclass` look the module up
+in ``sys.modules``, which fails for a module executed by path before it is registered.
+"""
+
+import contextlib
+import json
+import math
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg as sla
+
+#: Identifies the file format; a file with another value is refused.
+FORMAT_VERSION = "wheelset-reduced-model/1"
+DAMPING_FRAMES = ("rotating", "stationary")
+
+_MATRIX_FIELDS = ("A0", "A1", "B", "C", "D", "mass", "stiffness", "gyroscopic",
+                  "bearing_damping", "shaft_mass", "shaft_stiffness", "shaft_mass_rotation",
+                  "shaft_stiffness_rotation")
+_SECOND_ORDER = _MATRIX_FIELDS[5:]
+_NAME_FIELDS = ("input_names", "input_units", "output_names", "output_units")
+_SCALAR_FIELDS = ("speed_max", "stability_threshold", "damping_mass_coefficient",
+                  "damping_stiffness_coefficient")
+
+
+class StateSpaceFileError(ValueError):
+    """A reduced-model file is missing, damaged, foreign or of another format version."""
+
+
+def speed_affine(mass: np.ndarray, stiffness: np.ndarray, gyroscopic: np.ndarray,
+                 damping: np.ndarray, circulatory: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(A0, A1)`` of ``M eta'' + (W*G + C) eta' + (K - W*H) eta = f``.
+
+    Parameters
+    ----------
+    mass, stiffness, gyroscopic : ndarray, shape (k, k)
+        M, K, G (G per unit speed).
+    damping : ndarray, shape (k, k)
+        C, all viscous damping (shaft damping of either frame plus the bearings).
+    circulatory : ndarray, shape (k, k)
+        H, the rotating damping times the rotation generator, per unit speed.
+    """
+    k = mass.shape[0]
+    factor = sla.cho_factor(mass)
+    zero, eye = np.zeros((k, k)), np.eye(k)
+    A0 = np.block([[zero, eye], [-sla.cho_solve(factor, stiffness),
+                                 -sla.cho_solve(factor, damping)]])
+    A1 = np.block([[zero, zero], [sla.cho_solve(factor, circulatory),
+                                  -sla.cho_solve(factor, gyroscopic)]])
+    return A0, A1
+
+
+def _array_field(**kwargs):
+    return field(repr=False, **kwargs)
+
+
+@dataclass(frozen=True)
+class ReducedModel:
+    """A reduced wheelset model with named ports.
+
+    Attributes
+    ----------
+    A0, A1 : ndarray, shape (n, n)
+        ``A(W) = A0 + W*A1`` [1/s, -].
+    B : ndarray, shape (n, m)
+        Inputs: the contact forces ``F_{wheel}_{x,y,z}`` [N].
+    C, D : ndarray, shape (p, n), (p, m)
+        Outputs: ``d_{wheel}_{x,y,z}`` [m], ``phi_{wheel}`` [rad],
+        ``F_{bearing}_{x,y,z}`` [N].
+    input_names, input_units, output_names, output_units : tuple of str
+    speed_max : float
+        Top of the speed range the model was checked over [rad/s].
+    stability_threshold : float
+        Lowest speed with an unstable mode [rad/s]; nan when stable up to ``speed_max``.
+    mass, stiffness, gyroscopic, bearing_damping : ndarray, shape (k, k)
+        Projected second-order matrices, ``k = n/2``.
+    shaft_mass, shaft_stiffness : ndarray, shape (k, k)
+        Projected ``M_s``, ``K_s`` of the shaft, for ``B = a*M_s + b*K_s``.
+    shaft_mass_rotation, shaft_stiffness_rotation : ndarray, shape (k, k)
+        Projected ``M_s R`` and ``K_s R`` (``R`` the rotation generator), for the
+        circulatory term of rotating damping.
+    damping_mass_coefficient, damping_stiffness_coefficient : float
+        a [1/s], b [s] in ``A0``, ``A1``.
+    damping_frame : str
+        ``"rotating"`` (material damping) or ``"stationary"``.
+    report_speeds : ndarray, shape (s,)
+        Speeds of the truncation-error report [rad/s].
+    full_eigenvalues : ndarray of complex, shape (s, e)
+        The full model's eigenvalues there [1/s, rad/s], nan-padded.
+    metadata : dict
+        JSON-serialisable: model name, model SHA-256, package version, options, time.
+    """
+
+    A0: np.ndarray = _array_field()
+    A1: np.ndarray = _array_field()
+    B: np.ndarray = _array_field()
+    C: np.ndarray = _array_field()
+    D: np.ndarray = _array_field()
+    input_names: tuple[str, ...]
+    input_units: tuple[str, ...]
+    output_names: tuple[str, ...]
+    output_units: tuple[str, ...]
+    speed_max: float
+    stability_threshold: float
+    mass: np.ndarray = _array_field()
+    stiffness: np.ndarray = _array_field()
+    gyroscopic: np.ndarray = _array_field()
+    bearing_damping: np.ndarray = _array_field()
+    shaft_mass: np.ndarray = _array_field()
+    shaft_stiffness: np.ndarray = _array_field()
+    shaft_mass_rotation: np.ndarray = _array_field()
+    shaft_stiffness_rotation: np.ndarray = _array_field()
+    damping_mass_coefficient: float
+    damping_stiffness_coefficient: float
+    damping_frame: str
+    report_speeds: np.ndarray = _array_field(default_factory=lambda: np.zeros(0))
+    full_eigenvalues: np.ndarray = _array_field(default_factory=lambda: np.zeros((0, 0),
+                                                                                 complex))
+    metadata: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self):
+        for name in _MATRIX_FIELDS + ("report_speeds",):
+            array = np.array(getattr(self, name), dtype=float)
+            array.flags.writeable = False
+            object.__setattr__(self, name, array)
+        eig = np.array(self.full_eigenvalues, dtype=complex)
+        eig.flags.writeable = False
+        object.__setattr__(self, "full_eigenvalues", eig)
+        for name in _NAME_FIELDS:
+            object.__setattr__(self, name, tuple(str(s) for s in getattr(self, name)))
+        for name in _SCALAR_FIELDS:
+            object.__setattr__(self, name, float(getattr(self, name)))
+        problems = _problems(self)
+        if problems:
+            raise ValueError("inconsistent reduced model:\n" + "\n".join(
+                f"  - {p}" for p in problems))
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def n_states(self) -> int:
+        return self.A0.shape[0]
+
+    @property
+    def n_inputs(self) -> int:
+        return self.B.shape[1]
+
+    @property
+    def n_outputs(self) -> int:
+        return self.C.shape[0]
+
+    def input_index(self, name: str) -> int:
+        """Column of ``B`` of the input port ``name``."""
+        return _index(self.input_names, name, "input")
+
+    def output_index(self, name: str) -> int:
+        """Row of ``C`` of the output port ``name``."""
+        return _index(self.output_names, name, "output")
+
+    # ------------------------------------------------------------------ behaviour
+    def A(self, speed: float) -> np.ndarray:
+        """State matrix at spin speed ``speed`` [rad/s]."""
+        return self.A0 + speed * self.A1
+
+    def eigenvalues(self, speed: float) -> np.ndarray:
+        """Every eigenvalue of ``A(speed)``, sorted by ``|lambda|`` [1/s, rad/s]."""
+        lam = np.linalg.eigvals(self.A(speed))
+        return lam[np.argsort(np.abs(lam), kind="stable")]
+
+    def frequency_response(self, speed: float, frequencies_hz) -> np.ndarray:
+        """``H(i*omega) = C (i*omega*I - A)^-1 B + D``, shape ``(n_freq, p, m)``.
+
+        Parameters
+        ----------
+        speed : float
+            [rad/s]
+        frequencies_hz : array_like
+            [Hz]
+        """
+        A = self.A(speed)
+        eye = np.eye(self.n_states)
+        out = np.empty((len(frequencies_hz), self.n_outputs, self.n_inputs), complex)
+        for i, f in enumerate(np.asarray(frequencies_hz, dtype=float)):
+            out[i] = self.C @ np.linalg.solve(2j * np.pi * f * eye - A, self.B) + self.D
+        return out
+
+    def static_gain(self, speed: float = 0.0) -> np.ndarray:
+        """``-C A(speed)^-1 B + D``, shape ``(p, m)``."""
+        return self.D - self.C @ np.linalg.solve(self.A(speed), self.B)
+
+    def discretize(self, speed: float, step: float) -> tuple[np.ndarray, np.ndarray]:
+        """Exact zero-order-hold step ``x[k+1] = Ad x[k] + Bd u[k]`` over ``step`` [s],
+        from one matrix exponential of ``[[A, B], [0, 0]]*step``."""
+        n, m = self.n_states, self.n_inputs
+        big = np.zeros((n + m, n + m))
+        big[:n, :n] = self.A(speed) * step
+        big[:n, n:] = self.B * step
+        e = sla.expm(big)
+        return e[:n, :n], e[:n, n:]
+
+    def with_damping(self, mass_coefficient: float,
+                     stiffness_coefficient: float) -> "ReducedModel":
+        """The same model with shaft damping ``B = a*M_s + b*K_s``.
+
+        Parameters
+        ----------
+        mass_coefficient : float
+            a [1/s], >= 0.
+        stiffness_coefficient : float
+            b [s], >= 0.
+
+        The stability threshold is not recomputed: it is set to nan (unknown).
+        """
+        a, b = float(mass_coefficient), float(stiffness_coefficient)
+        for name, value in (("mass_coefficient", a), ("stiffness_coefficient", b)):
+            if not math.isfinite(value) or value < 0.0:
+                raise ValueError(f"{name}: expected a finite non-negative number, "
+                                 f"found {value!r}")
+        A0, A1 = speed_affine(*self.second_order(a, b))
+        return replace(self, A0=A0, A1=A1, damping_mass_coefficient=a,
+                       damping_stiffness_coefficient=b, stability_threshold=math.nan)
+
+    def second_order(self, mass_coefficient: float | None = None,
+                     stiffness_coefficient: float | None = None):
+        """``(M, K, G, C, H)`` for :func:`speed_affine` with damping coefficients a, b
+        (default: the model's)."""
+        a = self.damping_mass_coefficient if mass_coefficient is None else mass_coefficient
+        b = (self.damping_stiffness_coefficient if stiffness_coefficient is None
+             else stiffness_coefficient)
+        shaft = a * self.shaft_mass + b * self.shaft_stiffness
+        rotating = self.damping_frame == "rotating"
+        circulatory = (a * self.shaft_mass_rotation + b * self.shaft_stiffness_rotation
+                       if rotating else np.zeros_like(shaft))
+        return (self.mass, self.stiffness, self.gyroscopic, self.bearing_damping + shaft,
+                circulatory)
+
+
+def _index(names: tuple[str, ...], name: str, kind: str) -> int:
+    try:
+        return names.index(name)
+    except ValueError:
+        raise KeyError(f"no {kind} port {name!r}; the model has {', '.join(names)}") from None
+
+
+def _problems(model: ReducedModel) -> list[str]:
+    """Every inconsistency of shapes, values and names, each naming the field."""
+    out = []
+    shapes = {name: getattr(model, name).shape for name in _MATRIX_FIELDS}
+    if len(shapes["A0"]) != 2 or shapes["A0"][0] != shapes["A0"][-1]:
+        return [f"A0: expected a square matrix, found shape {shapes['A0']}"]
+    n = shapes["A0"][0]
+    m, p = len(model.input_names), len(model.output_names)
+    expected = {"A0": (n, n), "A1": (n, n), "B": (n, m), "C": (p, n), "D": (p, m)}
+    expected.update({name: (n // 2, n // 2) for name in _SECOND_ORDER})
+    if n % 2:
+        out.append(f"A0: expected an even number of states [eta, eta'], found {n}")
+    for name, shape in expected.items():
+        if shapes[name] != shape:
+            out.append(f"{name}: expected shape {shape}, found {shapes[name]}")
+        elif not np.all(np.isfinite(getattr(model, name))):
+            out.append(f"{name}: contains non-finite values")
+    for names, units in (("input_names", "input_units"), ("output_names", "output_units")):
+        if len(getattr(model, names)) != len(getattr(model, units)):
+            out.append(f"{units}: expected {len(getattr(model, names))} units, one per "
+                       f"port, found {len(getattr(model, units))}")
+        if len(set(getattr(model, names))) != len(getattr(model, names)):
+            out.append(f"{names}: duplicate port names")
+    if model.damping_frame not in DAMPING_FRAMES:
+        out.append(f"damping_frame: expected one of {DAMPING_FRAMES}, found "
+                   f"{model.damping_frame!r}")
+    if not (math.isfinite(model.speed_max) and model.speed_max > 0):
+        out.append(f"speed_max: expected a positive number, found {model.speed_max!r}")
+    for name in ("damping_mass_coefficient", "damping_stiffness_coefficient"):
+        value = getattr(model, name)
+        if not (math.isfinite(value) and value >= 0):
+            out.append(f"{name}: expected a finite non-negative number, found {value!r}")
+    if model.report_speeds.ndim != 1:
+        out.append(f"report_speeds: expected a vector, found shape {model.report_speeds.shape}")
+    elif model.full_eigenvalues.ndim != 2 or \
+            model.full_eigenvalues.shape[0] != len(model.report_speeds):
+        out.append(f"full_eigenvalues: expected shape ({len(model.report_speeds)}, e), one "
+                   f"row per report speed, found {model.full_eigenvalues.shape}")
+    return out
+
+
+# --------------------------------------------------------------------------- file format
+
+def save(model: ReducedModel, path: str | Path) -> Path:
+    """Write ``model`` to one ``.npz`` file, atomically (temporary file, then rename).
+
+    Returns the path written.
+    """
+    path = Path(path)
+    arrays = {name: getattr(model, name) for name in _MATRIX_FIELDS}
+    arrays.update({name: np.array(getattr(model, name), dtype=str) for name in _NAME_FIELDS})
+    arrays.update({name: np.array(getattr(model, name)) for name in _SCALAR_FIELDS})
+    arrays.update(format=np.array(FORMAT_VERSION), damping_frame=np.array(model.damping_frame),
+                  report_speeds=model.report_speeds, full_eigenvalues=model.full_eigenvalues,
+                  metadata=np.array(json.dumps(model.metadata, sort_keys=True)))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            np.savez(handle, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+_ALL_KEYS = set(_MATRIX_FIELDS + _NAME_FIELDS + _SCALAR_FIELDS) | {
+    "format", "damping_frame", "report_speeds", "full_eigenvalues", "metadata"}
+
+
+def load(path: str | Path) -> ReducedModel:
+    """Read a reduced model written by :func:`save`.
+
+    Raises
+    ------
+    StateSpaceFileError
+        Naming the file and everything wrong with it: unreadable, not an ``.npz``,
+        another format or version, missing entries, wrong types or shapes.
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            raw = {key: data[key] for key in data.files}
+    except FileNotFoundError as exc:
+        raise StateSpaceFileError(f"{path}: no such reduced-model file") from exc
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise StateSpaceFileError(f"{path}: not a reduced-model file (.npz readable "
+                                  f"without pickle): {exc}") from exc
+    if not isinstance(raw, dict) or "format" not in raw:
+        raise StateSpaceFileError(f"{path}: not a reduced-model file: no 'format' entry "
+                                  f"(expected {FORMAT_VERSION!r})")
+    version = raw["format"]
+    if version.shape != () or version.dtype.kind != "U" or str(version) != FORMAT_VERSION:
+        raise StateSpaceFileError(f"{path}: format {version!s} is not supported; expected "
+                                  f"{FORMAT_VERSION!r}")
+    problems = [f"{key}: missing" for key in sorted(_ALL_KEYS - raw.keys())]
+    problems += [f"{key}: unknown entry" for key in sorted(raw.keys() - _ALL_KEYS)]
+    kwargs = {}
+    for key in sorted(_ALL_KEYS & raw.keys() - {"format"}):
+        value, kind = raw[key], raw[key].dtype.kind
+        if key in _NAME_FIELDS:
+            if value.ndim != 1 or (value.size and kind != "U"):
+                problems.append(f"{key}: expected a vector of strings, found {value.dtype} "
+                                f"of shape {value.shape}")
+            kwargs[key] = tuple(value.tolist()) if value.ndim == 1 else ()
+        elif key in ("damping_frame", "metadata"):
+            if value.shape != () or kind != "U":
+                problems.append(f"{key}: expected a string, found {value.dtype} "
+                                f"of shape {value.shape}")
+                continue
+            kwargs[key] = str(value)
+        elif key in _SCALAR_FIELDS:
+            if value.shape != () or kind not in "fi":
+                problems.append(f"{key}: expected a real number, found {value.dtype} "
+                                f"of shape {value.shape}")
+                continue
+            kwargs[key] = float(value)
+        elif kind not in ("fi" + ("c" if key == "full_eigenvalues" else "")):
+            problems.append(f"{key}: expected real numbers, found {value.dtype}")
+        else:
+            kwargs[key] = value
+    if "metadata" in kwargs:
+        try:
+            kwargs["metadata"] = json.loads(kwargs["metadata"])
+        except json.JSONDecodeError as exc:
+            problems.append(f"metadata: not valid JSON ({exc})")
+    if not problems:
+        try:
+            return ReducedModel(**kwargs)
+        except ValueError as exc:
+            problems = str(exc).splitlines()[1:]
+    listing = "\n".join(f"  - {p.strip(' -')}" for p in problems)
+    raise StateSpaceFileError(f"{path}: damaged reduced-model file, {len(problems)} "
+                              f"problem(s):\n{listing}")
+
+
+__all__ = ["FORMAT_VERSION", "ReducedModel", "StateSpaceFileError", "load", "save",
+           "speed_affine"]
