@@ -22,6 +22,10 @@ import tempfile
 import traceback
 from pathlib import Path
 
+# The reduced model's matrices are small and dense: threaded BLAS gains nothing on them,
+# and threaded OpenBLAS on a busy machine makes one matrix exponential 50 times slower.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 
 from wheelset import statespace  # noqa: E402

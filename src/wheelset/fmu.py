@@ -32,7 +32,6 @@ from pathlib import Path
 import numpy as np
 
 from . import statespace, stepping
-from .exceptions import ReductionError
 from .fileio import atomic_path
 from .model import Model
 from .reduction import ReductionOptions, reduce_model, reduced_stability_threshold
@@ -72,8 +71,8 @@ class FmuOptions:
     Attributes
     ----------
     samples_per_period : float
-        The default experiment's step resolves the fastest oscillating retained mode
-        with this many steps per period.
+        The default experiment's step resolves the highest retained normal mode (the
+        band ``fmax``) with this many steps per period.
     stop_time : float
         Default experiment length [s].
     feedthrough_tolerance : float
@@ -115,11 +114,17 @@ def reduce_for_fmu(model: Model, options: ReductionOptions = ReductionOptions(),
 
 def default_step(reduced: ReducedModel, samples_per_period: float = 20.0) -> float:
     """Default communication step [s]: ``samples_per_period`` steps per period of the
-    fastest oscillating mode of ``A(W)`` over ``W`` in ``{0, speed_max}``, rounded down
-    to 1, 2 or 5 times a power of ten."""
-    beta = max(float(np.max(np.abs(reduced.eigenvalues(w).imag)))
-               for w in (0.0, reduced.speed_max))
-    h = 2.0 * math.pi / (samples_per_period * beta)
+    highest retained normal mode (the reduction band ``fmax``), rounded down to 1, 2 or
+    5 times a power of ten.
+
+    The static-correction vectors add pseudo-modes far above the band (strongly
+    overdamped by stiffness-proportional damping); the exact zero-order-hold step needs
+    no resolution of them to stay exact and stable.
+    """
+    band = float(reduced.metadata.get("fmax_hz", math.nan))
+    if not math.isfinite(band) or band <= 0:
+        band = float(np.max(np.abs(reduced.eigenvalues(0.0).imag))) / (2.0 * math.pi)
+    h = 1.0 / (samples_per_period * band)
     decade = 10.0 ** math.floor(math.log10(h))
     return max(m for m in (1.0, 2.0, 5.0) if m * decade <= h * (1 + 1e-12)) * decade
 
@@ -283,14 +288,9 @@ def build_fmu(reduced: ReducedModel, target: str | Path, description: str = "",
                                            options)
         with atomic_path(target) as tmp_fmu:
             _replace_member(raw, "modelDescription.xml", xml, tmp_fmu)
+            tmp_fmu.chmod(0o644)  # an ordinary file, not the temporary file's 0600
             problems = validate_fmu(str(tmp_fmu))
             if problems:
                 raise FmuBuildError(f"{target}: the model description does not validate:\n"
                                     + "\n".join(f"  - {p}" for p in problems))
     return Path(target)
-
-
-def check_model(reduced: ReducedModel) -> None:
-    """Refuse a reduced model the FMU cannot carry (no force input, no output)."""
-    if not reduced.input_names or not reduced.output_names:
-        raise ReductionError("the reduced model has no input or no output port for the FMU")

@@ -10,9 +10,9 @@ one matrix exponential of the augmented matrix, with no integration error: the d
 rates and frequencies of the sampled response are those of ``A(W)`` to round-off.  A
 speed run-up is a sequence of such steps, each at the speed held over it.
 
-The exponential is cached while ``W`` and ``h`` are unchanged.  ``h`` is compared with a
-relative tolerance, because hosts compute step sizes as differences of times and they
-differ at rounding level from step to step.
+The exponential is cached while ``W`` and ``h`` are unchanged, both compared with a
+relative tolerance: hosts compute step sizes as differences of times, and interpolate a
+constant input signal, so both differ at rounding level from step to step.
 
 This module is shipped inside the FMU beside the reduced-model module and imported there
 by file path: it imports only numpy, scipy and the standard library.
@@ -56,7 +56,7 @@ def zoh(A: np.ndarray, B: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarr
 
 
 def same_step(h: float, other: float, rtol: float = STEP_RELATIVE_TOLERANCE) -> bool:
-    """True when two step sizes [s] agree to ``rtol`` relative."""
+    """True when two step sizes [s] (or speeds) agree to ``rtol`` relative."""
     return abs(h - other) <= rtol * max(abs(h), abs(other))
 
 
@@ -96,7 +96,7 @@ class Stepper:
         """``(Ad, Bd)`` at spin speed ``speed`` [rad/s] over ``h`` [s], cached."""
         if self._key is not None:
             cached_speed, cached_h = self._key
-            if speed == cached_speed and same_step(h, cached_h, self.rtol):
+            if same_step(speed, cached_speed, self.rtol) and same_step(h, cached_h, self.rtol):
                 return self._matrices
         self._matrices = zoh(self.A0 + speed * self.A1, self.B, h)
         self._key = (speed, h)
