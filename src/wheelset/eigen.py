@@ -69,10 +69,10 @@ class EigenOptions:
 
     method: str = "auto"
     dense_limit: int = 1600
-    shift: float = -1.0
+    shift: float = -10.0
     extra: int = 6
     tolerance: float = 0.0
-    ncv_factor: int = 2
+    ncv_factor: int = 3
     max_restarts: int = 300
     rigid_tolerance: float = 0.05
 
@@ -169,7 +169,9 @@ def _solve_arnoldi(system: SecondOrderSystem, k: int, options: EigenOptions):
 
     op = spla.LinearOperator((2 * n, 2 * n), matvec=apply, dtype=float)
     try:
-        nu, vectors = spla.eigs(op, k=k, which="LM", tol=options.tolerance,
+        # A fixed start vector makes every run give the same result.
+        start = np.random.default_rng(0).standard_normal(2 * n)
+        nu, vectors = spla.eigs(op, k=k, which="LM", tol=options.tolerance, v0=start,
                                 ncv=min(2 * n, max(options.ncv_factor * k + 1, 40)),
                                 maxiter=options.max_restarts)
     except spla.ArpackNoConvergence as exc:
