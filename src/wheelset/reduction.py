@@ -44,6 +44,7 @@ from tqdm import tqdm
 
 from . import __version__
 from .assembly import Matrices, assemble, damping_spec, system_at
+from .campbell import stability_threshold
 from .eigen import EigenOptions, modes
 from .elements import DOFS_PER_NODE, PHI, PSI, THETA, U, V, W
 from .exceptions import ReductionError
@@ -439,18 +440,13 @@ def reduced_stability_threshold(reduced: ReducedModel, speed_max: float, grid: i
 
 
 def full_stability_threshold(reduction: Reduction, speed_max: float, grid: int = 41,
-                             xtol: float = 1e-6, options: EigenOptions = EigenOptions(),
-                             progress: bool = False) -> float | None:
-    """Stability threshold of the full FE model [rad/s] over the modes of the band."""
-    spec = damping_spec(reduction.model)
+                             xtol: float = 1e-6,
+                             options: EigenOptions = EigenOptions()) -> float | None:
+    """Stability threshold of the full FE model [rad/s], by
+    :func:`wheelset.campbell.stability_threshold` over the modes of the band."""
     count = reduction.basis.n_modes + reduction.basis.rigid.shape[1] + 4
-
-    def growth(w: float) -> float:
-        m = modes(system_at(reduction.matrices, w, spec), count, options)
-        elastic = [lam.real for lam, kind in zip(m.eigenvalues, m.kinds) if kind != "rigid"]
-        return float(max(elastic))
-
-    return first_unstable_speed(growth, speed_max, grid, xtol, progress)
+    return stability_threshold(reduction.matrices, damping_spec(reduction.model), speed_max,
+                               count, options, grid, xtol)
 
 
 # --------------------------------------------------------------------------- error report
@@ -671,7 +667,7 @@ def truncation_error(reduction: Reduction, options: ReportOptions = ReportOption
 
     grid, xtol = options.threshold_grid, options.threshold_xtol
     threshold_full = full_stability_threshold(reduction, model.speed_max, grid, xtol,
-                                              options.eigen, progress)
+                                              options.eigen)
     threshold_reduced = reduced_stability_threshold(reduced, model.speed_max, grid, xtol,
                                                     progress)
     return ErrorReport(
