@@ -2,28 +2,23 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from wheelset.assembly import assemble, damping_spec, system_at
+from wheelset.assembly import damping_spec, system_at
 from wheelset.campbell import (SweepOptions, critical_speeds, mac_matrix,
                                stability_threshold, sweep)
 from wheelset.eigen import modes
-from wheelset.model import load_model
-
-MODEL = Path(__file__).resolve().parents[1] / "models" / "ru1sh_wheelset.toml"
 
 
 @pytest.fixture(scope="module")
-def model():
-    return load_model(MODEL)
+def model(default_model):
+    return default_model
 
 
 @pytest.fixture(scope="module")
-def matrices(model):
-    return assemble(model)
+def matrices(default_matrices):
+    return default_matrices
 
 
 @pytest.fixture(scope="module")
