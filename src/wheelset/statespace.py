@@ -74,9 +74,10 @@ def _array_field(**kwargs):
     return field(repr=False, **kwargs)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ReducedModel:
-    """A reduced wheelset model with named ports.
+    """A reduced wheelset model with named ports (frozen, arrays read-only; compared by
+    identity, as numpy arrays have no single truth value).
 
     Attributes
     ----------
@@ -136,7 +137,7 @@ class ReducedModel:
     report_speeds: np.ndarray = _array_field(default_factory=lambda: np.zeros(0))
     full_eigenvalues: np.ndarray = _array_field(default_factory=lambda: np.zeros((0, 0),
                                                                                  complex))
-    metadata: dict = field(default_factory=dict, compare=False)
+    metadata: dict = field(default_factory=dict)
 
     def __post_init__(self):
         for name in _MATRIX_FIELDS + ("report_speeds",):

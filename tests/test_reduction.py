@@ -1,0 +1,154 @@
+"""Modal reduction: convergence, static correction, reciprocity, gyroscopic split and
+stability threshold against the full model, ports, and requests that cannot be met."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wheelset.assembly import assemble, damping_spec, system_at
+from wheelset.campbell import stability_threshold
+from wheelset.eigen import EigenOptions, modes
+from wheelset.exceptions import ReductionError
+from wheelset.model import parse_model
+from wheelset.ports import contact_kinematics
+from wheelset.reduction import (ReductionOptions, full_frequency_response, full_static_gain,
+                                gain_error, reduce_model, reduced_stability_threshold,
+                                rigid_body_modes)
+
+MODEL_FILE = Path(__file__).resolve().parents[1] / "models" / "ru1sh_wheelset.toml"
+DENSE = EigenOptions(method="dense")
+MODAL_ONLY = dict(static_correction=False, augmentation=False)
+
+
+def coarse(**changes) -> dict:
+    """The default model's data on a coarse mesh (fast), with top-level tables changed."""
+    data = tomllib.loads(MODEL_FILE.read_text())
+    data["mesh"]["max_element_length"] = 0.15
+    for key, value in changes.items():
+        data[key] = value
+    return data
+
+
+@pytest.fixture(scope="module")
+def model():
+    return parse_model(coarse())
+
+
+@pytest.fixture(scope="module")
+def matrices(model):
+    return assemble(model)
+
+
+@pytest.fixture(scope="module")
+def reduction(model, matrices):
+    return reduce_model(model, ReductionOptions(), matrices)
+
+
+def full_modes(model, matrices, speed, count=10):
+    found = modes(system_at(matrices, speed, damping_spec(model)), count, DENSE)
+    keep = [k != "rigid" for k in found.kinds]
+    return found.eigenvalues[keep], np.array(found.kinds)[keep]
+
+
+def nearest_error(full, reduced):
+    return np.array([np.min(np.abs(reduced - lam)) / abs(lam) for lam in full])
+
+
+def test_eigenvalues_converge_as_modes_are_added(model, matrices):
+    """Pure modal truncation at top speed: the first forward and backward whirl converge
+    as bending pairs are added (counts 2, 8, 12 keep 1, 3 and 5 pairs)."""
+    speed = model.speed_max
+    full, kinds = full_modes(model, matrices, speed)
+    whirl = full[np.isin(kinds, ("forward", "backward"))][:2]
+    pairs, errors = np.array([1, 3, 5]), []
+    for count in (2, 8, 12):
+        r = reduce_model(model, ReductionOptions(modes=count, **MODAL_ONLY), matrices)
+        errors.append(nearest_error(whirl, r.reduced.eigenvalues(speed)).max())
+    rate = np.polyfit(np.log(pairs), np.log(errors), 1)[0]
+    assert np.all(np.diff(errors) < 0), errors
+    assert rate < -2.0, f"observed rate {rate:.2f} (errors {errors})"
+    # the augmentation vectors restore the gyroscopic coupling of the omitted modes
+    r = reduce_model(model, ReductionOptions(modes=2), matrices)
+    assert nearest_error(whirl, r.reduced.eigenvalues(speed)).max() < 1e-6
+
+
+def test_static_correction_makes_static_gain_exact(model, matrices, reduction):
+    exact = full_static_gain(reduction)
+    assert gain_error(exact, reduction.reduced.static_gain()) < 1e-8
+    without = reduce_model(model, ReductionOptions(**MODAL_ONLY), matrices)
+    error = gain_error(exact, without.reduced.static_gain())
+    assert error > 1e-4, "modal truncation alone should miss the static gain visibly"
+
+
+def test_reciprocity_at_rest_without_damping():
+    m = parse_model(coarse(damping={"mass_coefficient": 0.0, "stiffness_coefficient": 0.0}))
+    r = reduce_model(m)
+    d = [r.reduced.output_index(n) for n in r.reduced.output_names if n.startswith("d_")]
+    for H in (r.reduced.frequency_response(0.0, [0.0, 30.0, 120.0]),
+              full_frequency_response(r, 0.0, [0.0, 30.0, 120.0])):
+        block = H[:, d, :]
+        scale = np.abs(block).max()
+        np.testing.assert_allclose(block, np.swapaxes(block, 1, 2), atol=1e-10 * scale)
+
+
+def test_gyroscopic_split_matches_full(model, matrices, reduction):
+    speed = model.speed_max
+    full, kinds = full_modes(model, matrices, speed)
+    lam = reduction.reduced.eigenvalues(speed)
+    whirl = np.isin(kinds, ("forward", "backward"))
+    assert nearest_error(full[whirl][:4], lam).max() < 1e-6
+    fw, bw = full[kinds == "forward"][0], full[kinds == "backward"][0]
+    assert fw.imag > bw.imag  # the gyroscopic split: forward stiffens, backward softens
+
+
+def test_stability_threshold_matches_full(model, matrices, reduction):
+    full = stability_threshold(matrices, damping_spec(model), model.speed_max, 10, DENSE,
+                               grid=11)
+    reduced = reduced_stability_threshold(reduction.reduced, model.speed_max, grid=11)
+    assert full is not None and reduced is not None
+    assert abs(reduced - full) / full < 1e-4
+
+
+def test_rigid_body_modes(model, matrices):
+    assert rigid_body_modes(matrices).shape[1] == 1  # the spin; the left bearing holds u
+    bearings = coarse()["bearings"]
+    for b in bearings:
+        b["axial_stiffness"] = 0.0
+    free = parse_model(coarse(bearings=bearings))
+    assert rigid_body_modes(assemble(free)).shape[1] == 2  # spin and axial translation
+    r = reduce_model(free)
+    assert gain_error(full_static_gain(r), r.reduced.static_gain()) < 1e-8
+
+
+@pytest.mark.parametrize("dofs, expected", [
+    ((1, 1.0), (1.0, 0.0, 0.0)),  # axle v: track x
+    ((0, 1.0), (0.0, -1.0, 0.0)),  # axle u: against track y
+    ((2, 1.0), (0.0, 0.0, 1.0)),  # axle w: track z
+    ((3, 1e-3), (0.5e-3, 0.0, 0.0)),  # twist: the contact point moves along x_t
+    ((4, 1e-3), (0.0, 0.5e-3, -0.1e-3)),  # theta: lateral and vertical
+    ((5, 1e-3), (0.1e-3, 0.0, 0.0)),  # psi: longitudinal
+], ids=["v", "u", "w", "phi", "theta", "psi"])
+def test_contact_kinematics(dofs, expected):
+    q = np.zeros(6)
+    q[dofs[0]] = dofs[1]
+    np.testing.assert_allclose(contact_kinematics(0.5, 0.1) @ q, expected, atol=1e-15)
+
+
+@pytest.mark.parametrize("data, options, message", [
+    (coarse(), ReductionOptions(fmax=10.0), "below the first elastic mode"),
+    (coarse(), ReductionOptions(modes=10_000), "elastic modes"),
+    (coarse(), ReductionOptions(modes=1), "splits the lateral pair"),
+    (coarse(), ReductionOptions(fmax=-1.0), "fmax"),
+    (coarse(disks=[dict(d, rolling_radius=None) for d in coarse()["disks"]]), ReductionOptions(),
+     "no wheel"),
+], ids=["fmax-too-low", "modes-beyond-dofs", "split-pair", "negative-fmax", "no-wheels"])
+def test_bad_requests_fail_clearly(data, options, message):
+    for disk in data.get("disks", []):
+        if disk.get("rolling_radius", 0) is None:
+            del disk["rolling_radius"], disk["contact_offset"]
+    with pytest.raises(ReductionError, match=message):
+        reduce_model(parse_model(data), options)

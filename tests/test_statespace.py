@@ -1,0 +1,153 @@
+"""The reduced model object and its file format: round trip, damaged, foreign and
+wrong-version files, damping re-derivation, and the standalone-module contract."""
+
+from __future__ import annotations
+
+import ast
+import importlib.util
+import sys
+import tomllib
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wheelset import statespace
+from wheelset.model import parse_model
+from wheelset.reduction import reduce_model
+from wheelset.statespace import FORMAT_VERSION, StateSpaceFileError, load, save
+
+ROOT = Path(__file__).resolve().parents[1]
+SOURCE = ROOT / "src" / "wheelset" / "statespace.py"
+
+
+def model_data(**damping) -> dict:
+    data = tomllib.loads((ROOT / "models" / "ru1sh_wheelset.toml").read_text())
+    data["mesh"]["max_element_length"] = 0.2
+    data["damping"].update(damping)
+    return data
+
+
+@pytest.fixture(scope="module")
+def reduced():
+    return reduce_model(parse_model(model_data())).reduced
+
+
+@pytest.fixture()
+def saved(reduced, tmp_path):
+    return save(reduced, tmp_path / "model.npz")
+
+
+def rewrite(path: Path, **changes) -> Path:
+    """Copy of a saved file with entries replaced (None: removed)."""
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    for key, value in changes.items():
+        if value is None:
+            del arrays[key]
+        else:
+            arrays[key] = value
+    target = path.with_name("changed.npz")
+    np.savez(target, **arrays)
+    return target
+
+
+def test_round_trip(reduced, saved):
+    back = load(saved)
+    for f in fields(reduced):
+        a, b = getattr(back, f.name), getattr(reduced, f.name)
+        if isinstance(b, (np.ndarray, float)):
+            assert np.array_equal(a, b, equal_nan=True), f.name
+        else:
+            assert a == b, f.name
+    for key in ("model_name", "model_sha256", "package_version", "reduction_options",
+                "created"):
+        assert key in back.metadata
+    np.testing.assert_array_equal(back.A(123.0), reduced.A0 + 123.0 * reduced.A1)
+
+
+def test_ports_and_shapes(reduced):
+    assert reduced.input_names == ("F_left_wheel_x", "F_left_wheel_y", "F_left_wheel_z",
+                                   "F_right_wheel_x", "F_right_wheel_y", "F_right_wheel_z")
+    assert "phi_right_wheel" in reduced.output_names
+    assert "F_left_bearing_z" in reduced.output_names
+    assert reduced.B.shape == (reduced.n_states, 6)
+    assert reduced.C.shape == (len(reduced.output_names), reduced.n_states)
+    assert reduced.output_units[reduced.output_index("phi_left_wheel")] == "rad"
+    with pytest.raises(KeyError, match="no input port 'omega'"):
+        reduced.input_index("omega")
+
+
+def test_with_damping_rederives_the_model():
+    a, b = 0.5, 3e-4
+    base = reduce_model(parse_model(model_data())).reduced
+    direct = reduce_model(parse_model(model_data(mass_coefficient=a,
+                                                 stiffness_coefficient=b))).reduced
+    changed = base.with_damping(a, b)
+    scale = np.abs(direct.A0).max()
+    np.testing.assert_allclose(changed.A0, direct.A0, atol=1e-12 * scale)
+    np.testing.assert_allclose(changed.A1, direct.A1, atol=1e-12 * np.abs(direct.A1).max())
+    with pytest.raises(ValueError, match="stiffness_coefficient"):
+        base.with_damping(0.0, -1.0)
+
+
+def test_discretize_matches_eigenvalues(reduced):
+    h = 1e-4
+    Ad, _ = reduced.discretize(300.0, h)
+    lam = np.log(np.linalg.eigvals(Ad).astype(complex)) / h
+    cont = reduced.eigenvalues(300.0)
+    slow = cont[np.abs(cont) < 0.5 * np.pi / h]
+    assert max(np.min(np.abs(lam - z)) / abs(z) for z in slow) < 1e-9
+
+
+def test_damaged_file(saved):
+    saved.write_bytes(saved.read_bytes()[:200])
+    with pytest.raises(StateSpaceFileError, match=f"{saved.name}.*not a reduced-model file"):
+        load(saved)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(StateSpaceFileError, match="no such reduced-model file"):
+        load(tmp_path / "absent.npz")
+
+
+@pytest.mark.parametrize("changes, message", [
+    (dict(format=None), "no 'format' entry"),
+    (dict(format=np.array("wheelset-reduced-model/0")), "is not supported"),
+    (dict(B=np.zeros((3, 3))), "B: expected shape"),
+    (dict(A1=None), "A1: missing"),
+    (dict(output_units=np.array(["m"])), "output_units: expected"),
+    (dict(metadata=np.array("{not json")), "metadata: not valid JSON"),
+    (dict(speed_max=np.array("fast")), "speed_max: expected a real number"),
+], ids=["foreign", "wrong-version", "bad-shape", "missing-entry", "units", "metadata",
+        "scalar-type"])
+def test_bad_files_are_named(saved, changes, message):
+    bad = rewrite(saved, **changes)
+    with pytest.raises(StateSpaceFileError, match=message) as info:
+        load(bad)
+    assert str(bad) in str(info.value)
+
+
+def test_pickled_file_is_refused(saved):
+    bad = rewrite(saved, metadata=np.array([{"a": 1}], dtype=object))
+    with pytest.raises(StateSpaceFileError, match="not a reduced-model file"):
+        load(bad)
+
+
+def test_module_is_standalone(saved):
+    """Only numpy, scipy and the standard library; importable by path alone."""
+    tree = ast.parse(SOURCE.read_text())
+    roots = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            roots |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            assert node.level == 0, "relative import"
+            roots.add(node.module.split(".")[0])
+    assert roots - set(sys.stdlib_module_names) <= {"numpy", "scipy"}
+    spec = importlib.util.spec_from_file_location("some_fmu_statespace", SOURCE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # not registered in sys.modules
+    assert module.load(saved).n_states == statespace.load(saved).n_states
+    assert module.FORMAT_VERSION == FORMAT_VERSION
