@@ -152,3 +152,27 @@ def test_bad_requests_fail_clearly(data, options, message):
             del disk["rolling_radius"], disk["contact_offset"]
     with pytest.raises(ReductionError, match=message):
         reduce_model(parse_model(data), options)
+
+
+@pytest.mark.parametrize("extra, code, expected", [
+    ((), 0, "every target met"),
+    (("--modes", "2", "--no-augmentation", "--no-static-correction"), 1, "TARGET MISSED"),
+], ids=["default-meets-targets", "modal-truncation-misses"])
+def test_reduce_command_exit_status(tmp_path, capsys, extra, code, expected):
+    import argparse
+
+    from wheelset.reduction_cli import add_reduce_command
+
+    text = MODEL_FILE.read_text().replace("max_element_length = 0.05",
+                                          "max_element_length = 0.15")
+    path = tmp_path / "coarse.toml"
+    path.write_text(text)
+    parser = argparse.ArgumentParser()
+    add_reduce_command(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["reduce", str(path), "--quiet", "--no-plots", "--report-dir",
+                              str(tmp_path), *extra])
+    assert args.handler(args) == code
+    captured = capsys.readouterr()
+    assert expected in captured.out + captured.err
+    assert (tmp_path / "ru1sh_reduced.npz").exists()
+    assert "| quantity |" in (tmp_path / "ru1sh_reduction.md").read_text()
