@@ -124,6 +124,17 @@ def test_rigid_body_modes(model, matrices):
     assert gain_error(full_static_gain(r), r.reduced.static_gain()) < 1e-8
 
 
+def test_inertia_relief_measures_twist_from_the_mean_spin(matrices, reduction):
+    """The basis is M-orthogonal to the rigid spin; a longitudinal force on the left wheel
+    (a net torque) twists the left wheel forward and the right one back from the mean."""
+    basis = reduction.basis
+    overlap = basis.rigid.T @ (matrices.M @ basis.vectors)
+    assert np.abs(overlap).max() < 1e-10 * np.abs(basis.vectors).max()
+    red = reduction.reduced
+    gain = red.static_gain()[:, red.input_index("F_left_wheel_x")]
+    assert gain[red.output_index("phi_left_wheel")] > 0 > gain[red.output_index("phi_right_wheel")]
+
+
 @pytest.mark.parametrize("dofs, expected", [
     ((1, 1.0), (1.0, 0.0, 0.0)),  # axle v: track x
     ((0, 1.0), (0.0, -1.0, 0.0)),  # axle u: against track y

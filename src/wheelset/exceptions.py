@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+# Defined beside the file format, which the FMU carries alone (it may import no other
+# module of the package); re-exported here so that every exception is found in one place.
+from .statespace import StateSpaceFileError  # noqa: F401
+
 
 class ModelError(ValueError):
     """A model file, or a model given in memory, is invalid.
@@ -20,10 +24,6 @@ class FrameError(ValueError):
 
 class ReductionError(ValueError):
     """A modal reduction request that cannot be met (bad mode count, no ports...)."""
-
-
-class StateSpaceFileError(ValueError):
-    """A reduced-model file is damaged, foreign or of an incompatible version."""
 
 
 class EigenSolverError(ArithmeticError):

@@ -29,7 +29,9 @@ Bearing forces
 --------------
 The force that the axle exerts on the axle box through bearing ``j``: its spring and
 damper force, ``k*q + c*q'`` on the bearing node's ``(u, v, w)``, in the track frame.  The
-box is the fixed reference of the bearing spring.
+box is the fixed reference of the bearing spring.  A radial bearing has no axial
+spring, so its ``F_{bearing}_y`` is identically zero; in the default model the left
+bearing is radial-axial and holds the axle axially, the right one is radial.
 
 Torsion outputs
 ---------------

@@ -120,6 +120,8 @@ def markdown(report: ErrorReport, reduction, model_file: Path, figures) -> str:
              "elastic deformation (inertia relief): the full model's rigid-body mode is left "
              "out of the eigenvalue comparison, and its frequency responses are those of the "
              "inertia-relieved loads with the rigid spin held.",
+             "- Modes compared: every elastic mode of the full model with |lambda|/(2 pi) "
+             "under fmax; held to the target: those under fmax/2.",
              "- Frequency error `|d beta|/|beta|`; decay-rate error "
              f"`|d alpha| / max(|alpha|, {o.decay_floor:g}*|lambda|)` (a mode damped less than "
              f"{o.decay_floor:g}, near the stability boundary, is measured against "
