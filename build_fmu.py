@@ -19,7 +19,6 @@ import argparse
 import os
 import sys
 import tempfile
-import traceback
 from pathlib import Path
 
 # The reduced model's matrices are small and dense: threaded BLAS gains nothing on them,
@@ -31,7 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 from wheelset import statespace  # noqa: E402
 from wheelset.exceptions import ModelError, ReductionError  # noqa: E402
 from wheelset.fileio import write_text  # noqa: E402
-from wheelset.fmu import FmuBuildError, build_fmu, default_step, identifiers, reduce_for_fmu  # noqa: E402,E501
+from wheelset.fmu import (FmuBuildError, build_fmu, default_step, identifiers,  # noqa: E402
+                          reduce_for_fmu, run_then_exit)
 from wheelset.fmu_validation import markdown, table, validate  # noqa: E402
 from wheelset.model import load_model  # noqa: E402
 from wheelset.plots import validation as plots  # noqa: E402
@@ -96,11 +96,4 @@ def run(argv) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        code = run(sys.argv[1:])
-    except Exception:
-        traceback.print_exc()
-        code = 2
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    run_then_exit(lambda: run(sys.argv[1:]), failure_code=2)

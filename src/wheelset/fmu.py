@@ -21,13 +21,17 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import shutil
+import sys
 import tempfile
+import traceback
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Callable, NoReturn
 
 import numpy as np
 
@@ -37,7 +41,10 @@ from .model import Model
 from .reduction import ReductionOptions, reduce_model, reduced_stability_threshold
 from .statespace import ReducedModel
 
-SLAVE_TEMPLATE = Path(__file__).resolve().parents[2] / "fmu_src" / "wheelset_slave.py"
+#: Where the slave template is looked for: beside the package in a source checkout,
+#: then in the working directory (an installed package run from the checkout).
+SLAVE_TEMPLATES = (Path(__file__).resolve().parents[2] / "fmu_src" / "wheelset_slave.py",
+                   Path("fmu_src") / "wheelset_slave.py")
 MODEL_FILE = "reduced_model.npz"
 _TEMPLATE_CLASS = "class WheelsetSlave(Fmi2Slave):"
 _TEMPLATE_INTERFACE = 'INTERFACE = json.loads("{}")  # written by the build'
@@ -160,13 +167,23 @@ def interface(reduced: ReducedModel, description: str = "") -> dict:
         modules=dict(statespace="statespace.py", stepping="stepping.py"))
 
 
+def slave_template() -> Path:
+    """The slave template ``fmu_src/wheelset_slave.py``."""
+    for path in SLAVE_TEMPLATES:
+        if path.is_file():
+            return path
+    raise FmuBuildError("slave template not found; looked for "
+                        + ", ".join(str(p) for p in SLAVE_TEMPLATES))
+
+
 def slave_source(model_name: str, data: dict) -> str:
     """The slave script of one model: the template with its class name and interface."""
-    text = SLAVE_TEMPLATE.read_text(encoding="utf-8")
+    template = slave_template()
+    text = template.read_text(encoding="utf-8")
     _, class_name = identifiers(model_name)
     for marker in (_TEMPLATE_CLASS, _TEMPLATE_INTERFACE):
         if text.count(marker) != 1:
-            raise FmuBuildError(f"{SLAVE_TEMPLATE}: expected the line {marker!r} once")
+            raise FmuBuildError(f"{template}: expected the line {marker!r} once")
     text = text.replace(_TEMPLATE_CLASS, f"class {class_name}(Fmi2Slave):")
     return text.replace(_TEMPLATE_INTERFACE,
                         f"INTERFACE = json.loads({json.dumps(data, sort_keys=True)!r})")
@@ -244,6 +261,24 @@ def finish_model_description(xml: bytes, reduced: ReducedModel, step: float,
     root.extend(children)
     ET.indent(root, "  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def run_then_exit(main: Callable[[], int], failure_code: int = 1) -> NoReturn:
+    """Run ``main`` and end the process with its exit code through ``os._exit`` after
+    flushing the streams; an exception prints its traceback and exits ``failure_code``.
+
+    For every process that has run a pythonfmu FMU: its wrapper library can abort during
+    interpreter shutdown (heap corruption in exit-time destructors, after the work is
+    done), and that must not turn a finished run into a failure.
+    """
+    try:
+        code = main()
+    except BaseException:
+        traceback.print_exc()
+        code = failure_code
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def _replace_member(fmu: Path, member: str, data: bytes, target: Path) -> None:

@@ -1,0 +1,72 @@
+"""Helpers of the FMU tests: the FMU built once per session, and scenarios run in a
+subprocess (:mod:`fmu_runner`) so that an abort at interpreter shutdown cannot fail a
+test whose simulation passed."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+RUNNER = Path(__file__).with_name("fmu_runner.py")
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_MODEL = ROOT / "models" / "ru1sh_wheelset.toml"
+FORCES = ("F_left_wheel_x", "F_left_wheel_y", "F_left_wheel_z",
+          "F_right_wheel_x", "F_right_wheel_y", "F_right_wheel_z")
+
+
+def run_scenario(job: dict, workdir: Path, timeout: float = 240.0) -> dict:
+    """Run ``job`` in a fresh process; its result arrays (strings as str)."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    stem = f"{job['scenario']}_{len(list(workdir.glob('*.json')))}"
+    job_file, result_file = workdir / f"{stem}.json", workdir / f"{stem}.npz"
+    job_file.write_text(json.dumps(job))
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    done = subprocess.run([sys.executable, str(RUNNER), str(job_file), str(result_file)],
+                          capture_output=True, text=True, timeout=timeout, env=env,
+                          cwd=ROOT)
+    if done.returncode != 0 or not result_file.exists():
+        pytest.fail(f"FMU scenario {job['scenario']} failed (exit {done.returncode}):\n"
+                    f"{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
+    with np.load(result_file) as data:
+        return {k: (str(data[k]) if data[k].dtype.kind == "U" and data[k].ndim == 0
+                    else data[k]) for k in data.files}
+
+
+@pytest.fixture(scope="session")
+def reduced_for_fmu():
+    """The default model reduced for the FMU (with its stability threshold)."""
+    from wheelset.fmu import reduce_for_fmu
+    from wheelset.model import load_model
+
+    return reduce_for_fmu(load_model(DEFAULT_MODEL))
+
+
+@pytest.fixture(scope="session")
+def built_fmu(tmp_path_factory, reduced_for_fmu) -> Path:
+    """The default model's FMU, built once per session into a temporary folder."""
+    from wheelset.fmu import build_fmu
+
+    return build_fmu(reduced_for_fmu, tmp_path_factory.mktemp("fmu") / "ru1sh.fmu")
+
+
+def damaged_copy(fmu: Path, target: Path, member: str, data: bytes | None) -> Path:
+    """A copy of ``fmu`` with ``member`` replaced by ``data`` (removed when None)."""
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(target, "w") as zout:
+        for item in zin.infolist():
+            if item.filename != member:
+                zout.writestr(item, zin.read(item.filename))
+        if data is not None:
+            zout.writestr(member, data)
+    return target
+
+
+def constant_input(stop_time: float, **values) -> dict:
+    """An fmpy input signal (as a job entry) holding each named input constant."""
+    return {"time": [0.0, stop_time], **{k: [v, v] for k, v in values.items()}}

@@ -1,0 +1,266 @@
+"""Runs one FMU scenario in its own process: ``python fmu_runner.py JOB.json RESULT.npz``.
+
+The pythonfmu wrapper can abort at interpreter shutdown once FMUs have run in a process
+(heap corruption in its exit-time destructors).  So every FMU simulation of the tests
+runs here: the scenario's results are written to ``RESULT.npz`` (atomically), the
+streams flushed, and the process ends with ``os._exit(0)``, before any shutdown code.
+A scenario that fails prints its traceback and ends with ``os._exit(1)`` and no result
+file, so a failed simulation still fails its test.
+
+Each scenario returns a dict of arrays; log messages come back as the string array
+``log`` (``"status|message"`` per message).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import json  # noqa: E402
+import shutil  # noqa: E402
+import sys  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+NS = 1_000_000_000
+
+
+def _signal(job):
+    """fmpy input signal from ``job["input"] = {"time": [...], name: [...]}``."""
+    spec = job.get("input")
+    if not spec:
+        return None
+    names = [n for n in spec if n != "time"]
+    out = np.zeros(len(spec["time"]), dtype=[("time", float)] + [(n, float) for n in names])
+    for name in ["time"] + names:
+        out[name] = spec[name]
+    return out
+
+
+def simulate(job):
+    """``fmpy.simulate_fmu``; log captured; an exception is a result when expected."""
+    from fmpy import simulate_fmu
+
+    log = []
+
+    def logger(component, instance, status, category, message):
+        text = message.decode() if isinstance(message, bytes) else str(message)
+        log.append(f"{status}|{text}")
+
+    out = {}
+    try:
+        result = simulate_fmu(job["fmu"], stop_time=job.get("stop_time", 0.01),
+                              output_interval=job.get("output_interval", 1e-4),
+                              input=_signal(job), start_values=job.get("start_values", {}),
+                              logger=logger, debug_logging=True)
+        for name in result.dtype.names:
+            out[name] = result[name]
+    except Exception as exc:
+        if not job.get("expect_error"):
+            raise
+        out["error"] = np.array(f"{type(exc).__name__}: {exc}")
+    out["log"] = np.array(log, dtype=str)
+    return out
+
+
+class Slave:
+    """One instance driven through fmpy's low-level FMI 2.0 interface."""
+
+    def __init__(self, fmu, name="instance", unzipped=None):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.md = read_model_description(fmu)
+        self.dir = unzipped or extract(fmu)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.log = []
+        self.fmu.instantiate(callbacks=self._callbacks(), loggingOn=True)
+        self.start()
+
+    def _callbacks(self):
+        from ctypes import byref
+
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy.logging import addLoggerProxy
+
+        def logger(component, instance, status, category, message):
+            self.log.append(f"{status}|{message.decode()}")
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(callbacks))
+        self._keep = callbacks  # the host must keep the callbacks alive
+        return callbacks
+
+    def start(self):
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self.t = 0.0
+
+    def set(self, values):
+        if values:
+            self.fmu.setReal([self.vr[n] for n in values], list(values.values()))
+
+    def run(self, steps, h, values=None):
+        """``steps`` steps of ``h``; the outputs after each, shape (steps, p)."""
+        rows = []
+        for _ in range(steps):
+            self.set(values)
+            self.fmu.doStep(self.t, h)
+            self.t += h
+            rows.append(self.fmu.getReal([self.vr[n] for n in self.outputs]))
+        return np.array(rows)
+
+
+def state(job):
+    """Get/set and serialize/deserialize state; reset; the trajectories after each."""
+    s = Slave(job["fmu"])
+    h, n, forces = job["h"], job["steps"], job["inputs"]
+    first = s.run(n, h, forces)
+    saved = s.fmu.getFMUstate()
+    blob = s.fmu.serializeFMUstate(saved)
+    t_saved = s.t
+    reference = s.run(n, h, forces)
+    s.fmu.setFMUstate(saved)
+    s.t = t_saved
+    restored = s.run(n, h, forces)
+    s.fmu.setFMUstate(s.fmu.deSerializeFMUstate(blob))
+    s.t = t_saved
+    deserialized = s.run(n, h, forces)
+    s.fmu.reset()
+    s.start()
+    after_reset = s.run(n, h, forces)
+    s.fmu.terminate()
+    s.fmu.freeInstance()
+    return dict(first=first, reference=reference, restored=restored,
+                deserialized=deserialized, after_reset=after_reset, blob_size=len(blob))
+
+
+def instances(job):
+    """Two instances of one FMU stepped in turn with different inputs, and each alone."""
+    h, n = job["h"], job["steps"]
+    a, b = Slave(job["fmu"], "front"), Slave(job["fmu"], "rear")
+    together_a, together_b = [], []
+    for _ in range(n):
+        together_a.append(a.run(1, h, job["inputs_a"])[0])
+        together_b.append(b.run(1, h, job["inputs_b"])[0])
+    alone = Slave(job["fmu"], "alone")
+    alone_a = alone.run(n, h, job["inputs_a"])
+    return dict(together_a=np.array(together_a), together_b=np.array(together_b),
+                alone_a=alone_a)
+
+
+def variable_step(job):
+    """The same interval in steps of varying size and in equal steps (constant inputs)."""
+    sizes = job["sizes"]
+    a = Slave(job["fmu"], "varying")
+    varying = np.array([a.run(1, h, job["inputs"])[0] for h in sizes])
+    b = Slave(job["fmu"], "equal")
+    h = job["h"]
+    equal = b.run(int(round(sum(sizes) / h)), h, job["inputs"])
+    return dict(varying_end=varying[-1], equal_end=equal[-1])
+
+
+def step_status(job):
+    """A single ``doStep`` of size ``h`` after ``warmup`` good steps: its status."""
+    from fmpy.fmi1 import FMICallException
+
+    s = Slave(job["fmu"])
+    before = s.run(job.get("warmup", 3), 1e-4, job.get("inputs"))
+    s.set(job.get("bad", {}))
+    try:
+        s.fmu.doStep(s.t, job["h"])
+        status = "ok"
+    except FMICallException as exc:
+        status = f"refused: {exc}"
+    after = s.fmu.getReal([s.vr[n] for n in s.outputs])
+    return dict(status=np.array(status), before=before[-1], after=np.array(after),
+                log=np.array(s.log, dtype=str))
+
+
+def two_models(job):
+    """Two different wheelset FMUs simulated in turn in one process."""
+    out = {}
+    for key, fmu in job["fmus"].items():
+        result = simulate(dict(job, fmu=fmu))
+        out.update({f"{key}:{name}": value for name, value in result.items()})
+    return out
+
+
+def validate(job):
+    """The time-domain validation of :mod:`wheelset.fmu_validation`."""
+    from wheelset import fmu_validation, statespace
+    from wheelset.model import load_model
+
+    report = fmu_validation.validate(job["fmu"], load_model(job["model"]),
+                                     statespace.load(job["reduced"]))
+    return dict(passed=np.array(report.passed), table=np.array(fmu_validation.table(report)),
+                speeds=np.array([s.speed for s in report.speeds]),
+                worst_frequency=np.array(max(m.frequency_error for s in report.speeds
+                                             for m in s.matches)),
+                worst_decay=np.array(max(m.decay_error for s in report.speeds
+                                         for m in s.matches)))
+
+
+def libcosim(job):
+    """Two instances (front, rear) in one libcosim execution; the outputs every step."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.ERROR)
+    fmu = os.path.abspath(job["fmu"])
+    execution = CosimExecution.from_step_size(step_size=int(round(job["h"] * NS)))
+    out = {}
+    indices = {}
+    for name in ("front", "rear"):
+        indices[name] = execution.add_local_slave(CosimLocalSlave(fmu_path=fmu,
+                                                                  instance_name=name))
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(indices["front"])}
+    outputs = job["outputs"]
+    for name, values in job["start_values"].items():
+        for var, value in values.items():
+            execution.real_initial_value(indices[name], refs[var], float(value))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    rows = {name: [] for name in indices}
+    for _ in range(job["steps"]):
+        if not execution.step(1):
+            raise RuntimeError("libcosim step failed")
+        for name, index in indices.items():
+            rows[name].append(observer.last_real_values(index, [refs[o] for o in outputs]))
+    for name in indices:
+        out[name] = np.array(rows[name])
+    return out
+
+
+SCENARIOS = dict(simulate=simulate, state=state, instances=instances,
+                 variable_step=variable_step, step_status=step_status, libcosim=libcosim,
+                 two_models=two_models, validate=validate)
+
+
+def main(job_file, result_file):
+    with open(job_file) as handle:
+        job = json.load(handle)
+    result = SCENARIOS[job["scenario"]](job)
+    tmp = result_file + ".tmp.npz"
+    np.savez(tmp, **result)
+    shutil.move(tmp, result_file)
+
+
+if __name__ == "__main__":
+    from wheelset.fmu import run_then_exit
+
+    run_then_exit(lambda: main(*sys.argv[1:3]) or 0)

@@ -1,0 +1,207 @@
+"""The built FMU run by real hosts: fmpy (simulate_fmu, its FMI 2.0 interface and its
+command line) and libcosimpy.  Every run happens in a subprocess (:mod:`fmu_runner`)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from fmu_helpers import (FORCES, ROOT, built_fmu, constant_input, damaged_copy,  # noqa: F401
+                         reduced_for_fmu, run_scenario)
+
+from wheelset import statespace
+from wheelset.stepping import Stepper
+
+H = 1e-4
+
+
+def reference(reduced, speed, forces, steps, h=H):
+    """The outputs after each of ``steps`` exact steps with constant inputs."""
+    stepper = Stepper(reduced.A0, reduced.A1, reduced.B)
+    u = np.array([forces.get(n, 0.0) for n in reduced.input_names])
+    x = np.zeros(reduced.n_states)
+    rows = []
+    for _ in range(steps):
+        x = stepper.step(x, u, speed, h)
+        rows.append(reduced.C @ x + reduced.D @ u)
+    return np.array(rows)
+
+
+def outputs_of(result, reduced, prefix=""):
+    return np.column_stack([result[prefix + n] for n in reduced.output_names])
+
+
+def close(a, b, rtol):
+    """Equal to ``rtol`` relative to the largest magnitude of each output."""
+    scale = np.maximum(np.abs(b).max(axis=0), 1e-300)
+    return np.abs(a - b).max(axis=0) / scale
+
+
+FORCE = {"F_left_wheel_z": -2e4, "F_right_wheel_y": 5e3, "F_left_wheel_x": 1e3}
+
+
+def test_fmpy_simulation_matches_the_reduced_model(built_fmu, reduced_for_fmu, tmp_path):
+    steps = 200
+    job = dict(scenario="simulate", fmu=str(built_fmu), stop_time=steps * H,
+               output_interval=H, input=constant_input(steps * H, omega=300.0, **FORCE))
+    result = run_scenario(job, tmp_path)
+    got = outputs_of(result, reduced_for_fmu)[1:]
+    assert close(got, reference(reduced_for_fmu, 300.0, FORCE, steps), 0).max() < 1e-9
+
+
+def test_changing_a_damping_parameter_re_derives_the_damping(built_fmu, reduced_for_fmu,
+                                                             tmp_path):
+    steps = 200
+    b = 2 * reduced_for_fmu.damping_stiffness_coefficient
+    job = dict(scenario="simulate", fmu=str(built_fmu), stop_time=steps * H,
+               output_interval=H, input=constant_input(steps * H, omega=300.0, **FORCE),
+               start_values={"damping_stiffness_coefficient": b})
+    got = outputs_of(run_scenario(job, tmp_path), reduced_for_fmu)[1:]
+    changed = reduced_for_fmu.with_damping(reduced_for_fmu.damping_mass_coefficient, b)
+    assert close(got, reference(changed, 300.0, FORCE, steps), 0).max() < 1e-9
+    assert close(got, reference(reduced_for_fmu, 300.0, FORCE, steps), 0).max() > 1e-3
+
+
+def test_state_restore_gives_the_identical_trajectory_and_reset_restarts(built_fmu,
+                                                                         tmp_path):
+    job = dict(scenario="state", fmu=str(built_fmu), h=H, steps=100,
+               inputs={"omega": 500.0, **FORCE})
+    r = run_scenario(job, tmp_path)
+    np.testing.assert_array_equal(r["restored"], r["reference"])
+    np.testing.assert_array_equal(r["deserialized"], r["reference"])
+    np.testing.assert_array_equal(r["after_reset"], r["first"])
+    assert r["blob_size"] > 0
+
+
+def test_instances_do_not_share_state(built_fmu, tmp_path):
+    job = dict(scenario="instances", fmu=str(built_fmu), h=H, steps=100,
+               inputs_a={"omega": 200.0, "F_left_wheel_z": -1e4},
+               inputs_b={"omega": 650.0, "F_right_wheel_y": 3e3})
+    r = run_scenario(job, tmp_path)
+    np.testing.assert_array_equal(r["together_a"], r["alone_a"])
+    assert np.abs(r["together_b"] - r["together_a"]).max() > 0
+
+
+def test_variable_step_size_is_exact(built_fmu, tmp_path):
+    sizes = [H, 2 * H, 0.5 * H, 0.5 * H, 3 * H, H] * 5
+    job = dict(scenario="variable_step", fmu=str(built_fmu), sizes=sizes, h=0.5 * H,
+               inputs={"omega": 400.0, **FORCE})
+    r = run_scenario(job, tmp_path)
+    scale = np.abs(r["equal_end"]).max()
+    np.testing.assert_allclose(r["varying_end"], r["equal_end"], atol=1e-9 * scale)
+
+
+@pytest.mark.parametrize("bad, name", [
+    ({"F_left_wheel_z": float("nan")}, "F_left_wheel_z"),
+    ({"omega": float("inf")}, "omega"),
+    ({"damping_stiffness_coefficient": float("nan")}, "damping_stiffness_coefficient"),
+], ids=["nan-force", "inf-speed", "nan-parameter"])
+def test_non_finite_value_refuses_the_step_and_keeps_the_state(built_fmu, tmp_path, bad,
+                                                               name):
+    job = dict(scenario="step_status", fmu=str(built_fmu), h=H, bad=bad,
+               inputs={"omega": 100.0, "F_left_wheel_z": -1e4})
+    r = run_scenario(job, tmp_path)
+    assert r["status"].startswith("refused")
+    np.testing.assert_array_equal(r["after"], r["before"])
+    assert any(name in line and "not a finite number" in line for line in r["log"])
+
+
+@pytest.mark.parametrize("h", [0.0, -1e-4], ids=["zero", "negative"])
+def test_non_positive_step_size_is_an_error(built_fmu, tmp_path, h):
+    job = dict(scenario="step_status", fmu=str(built_fmu), h=h)
+    r = run_scenario(job, tmp_path)
+    assert r["status"].startswith("refused")
+    assert any("step size" in line and line.startswith("3|") for line in r["log"])
+
+
+def test_speed_warnings_once_per_excursion(built_fmu, reduced_for_fmu, tmp_path):
+    top, end = reduced_for_fmu.speed_max, 0.05
+    signal = {"time": [0.0, 0.01, 0.01, 0.02, 0.02, 0.03, 0.03, end],
+              "omega": [100.0, 100.0, 1.1 * top, 1.1 * top, 100.0, 100.0, 1.2 * top,
+                        1.2 * top]}
+    job = dict(scenario="simulate", fmu=str(built_fmu), stop_time=end, output_interval=1e-3,
+               input=signal)
+    log = run_scenario(job, tmp_path)["log"]
+    over = [m for m in log if "above the model's speed range" in m]
+    unstable = [m for m in log if "unstable" in m]
+    assert len(over) == 2 and all(m.startswith("1|") for m in over)  # fmi2Warning
+    assert len(unstable) == 2
+    assert f"{reduced_for_fmu.stability_threshold:g}" in unstable[0]
+
+
+@pytest.mark.parametrize("data", [None, b"not a zip archive"], ids=["missing", "damaged"])
+def test_missing_or_damaged_model_resource_is_an_error_naming_it(built_fmu, tmp_path, data):
+    broken = damaged_copy(built_fmu, tmp_path / "broken.fmu",
+                          "resources/reduced_model.npz", data)
+    job = dict(scenario="simulate", fmu=str(broken), stop_time=10 * H, output_interval=H,
+               expect_error=True)
+    r = run_scenario(job, tmp_path)
+    errors = [m for m in r["log"] if m.startswith("3|") and "reduced_model.npz" in m]
+    assert errors
+    assert "error" in r or len(r["time"]) < 10
+
+
+def test_missing_module_resource_is_an_error_naming_it(built_fmu, tmp_path):
+    broken = damaged_copy(built_fmu, tmp_path / "broken.fmu", "resources/stepping.py", None)
+    job = dict(scenario="simulate", fmu=str(broken), stop_time=10 * H, output_interval=H,
+               expect_error=True)
+    r = run_scenario(job, tmp_path)
+    assert any(m.startswith("3|") and "stepping.py" in m for m in r["log"])
+
+
+def test_two_different_wheelset_fmus_in_one_process(built_fmu, reduced_for_fmu, tmp_path):
+    from wheelset.fmu import build_fmu
+
+    other = replace(reduced_for_fmu.with_damping(0.0, 4e-4),
+                    stability_threshold=float("nan"),
+                    metadata={**reduced_for_fmu.metadata, "model_name": "other"})
+    other_fmu = build_fmu(other, tmp_path / "other.fmu")
+    steps = 100
+    job = dict(scenario="two_models", fmus={"a": str(built_fmu), "b": str(other_fmu)},
+               stop_time=steps * H, output_interval=H,
+               input=constant_input(steps * H, omega=300.0, **FORCE))
+    r = run_scenario(job, tmp_path)
+    for key, model in (("a", reduced_for_fmu), ("b", other)):
+        got = outputs_of(r, model, f"{key}:")[1:]
+        assert close(got, reference(model, 300.0, FORCE, steps), 0).max() < 1e-9, key
+
+
+def test_libcosim_front_and_rear_match_fmpy(built_fmu, reduced_for_fmu, tmp_path):
+    steps = 200
+    starts = {"front": {"omega": 300.0, "F_left_wheel_z": -2e4, "F_left_wheel_x": 1e3},
+              "rear": {"omega": 600.0, "F_right_wheel_y": 5e3}}
+    outputs = list(reduced_for_fmu.output_names)
+    cosim = run_scenario(dict(scenario="libcosim", fmu=str(built_fmu), h=H, steps=steps,
+                              start_values=starts, outputs=outputs), tmp_path)
+    for name, values in starts.items():
+        fmpy_run = run_scenario(dict(scenario="simulate", fmu=str(built_fmu),
+                                     stop_time=steps * H, output_interval=H,
+                                     start_values=values), tmp_path)
+        expected = outputs_of(fmpy_run, reduced_for_fmu)[1:]
+        assert close(cosim[name], expected, 0).max() < 1e-9, name
+    assert np.abs(cosim["front"] - cosim["rear"]).max() > 0
+
+
+def test_fmpy_command_line_simulates_the_fmu(built_fmu, tmp_path):
+    csv = tmp_path / "out.csv"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    command = shutil.which("fmpy")
+    assert command, "the fmpy command is not on PATH"
+    done = subprocess.run(f'"{command}" simulate "{built_fmu}" --output-file "{csv}"',
+                          shell=True, capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode == 0, done.stderr
+    header = csv.read_text().splitlines()[0]
+    assert '"d_left_wheel_z"' in header and '"F_right_bearing_z"' in header
+
+
+def test_time_domain_validation_meets_every_target(built_fmu, reduced_for_fmu, tmp_path):
+    path = statespace.save(reduced_for_fmu, tmp_path / "reduced.npz")
+    r = run_scenario(dict(scenario="validate", fmu=str(built_fmu), reduced=str(path),
+                          model=str(ROOT / "models" / "ru1sh_wheelset.toml")), tmp_path)
+    assert bool(r["passed"]), r["table"]
+    assert len(r["speeds"]) == 4  # 0, max/2, above the threshold, max
+    assert float(r["worst_frequency"]) < 1e-3 and float(r["worst_decay"]) < 1e-2
