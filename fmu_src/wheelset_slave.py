@@ -77,6 +77,7 @@ class WheelsetSlave(Fmi2Slave):
         self.unstable = False
         self._model = self._damped = self._stepper = None
         self._broken = None
+        self._feedthrough = bool(INTERFACE.get("feedthrough"))  # D != 0 somewhere
         self._register(inputs, outputs)
         try:
             self._load_resources()
@@ -108,7 +109,7 @@ class WheelsetSlave(Fmi2Slave):
 
     def _set_input(self, i, value):
         self.u[i] = value
-        if self.x is not None and self._damped is not None and INTERFACE.get("feedthrough"):
+        if self._feedthrough and self._damped is not None:
             self._update_outputs()
 
     def _load_resources(self):
@@ -144,11 +145,17 @@ class WheelsetSlave(Fmi2Slave):
         self._update_outputs()
 
     def _update_outputs(self):
-        self.y = self._damped.C @ self.x + self._damped.D @ self.u
+        self.y = self._damped.C @ self.x
+        if self._feedthrough:
+            self.y += self._damped.D @ self.u
 
     # ---------------------------------------------------------------- checks
     def _bad_values(self):
         """Names of the inputs and parameters that are not finite numbers."""
+        total = (self.omega + self.damping_mass_coefficient
+                 + self.damping_stiffness_coefficient + float(self.u.sum()))
+        if math.isfinite(total):  # the common case, in one test
+            return []
         bad = [] if math.isfinite(self.omega) else ["omega"]
         bad += [p["name"] for p, v in zip(INTERFACE["inputs"], self.u) if not math.isfinite(v)]
         bad += [name for name in ("damping_mass_coefficient", "damping_stiffness_coefficient")

@@ -110,6 +110,16 @@ def test_non_finite_value_refuses_the_step_and_keeps_the_state(built_fmu, tmp_pa
     assert any(name in line and "not a finite number" in line for line in r["log"])
 
 
+def test_negative_damping_parameter_refuses_the_step(built_fmu, tmp_path):
+    job = dict(scenario="step_status", fmu=str(built_fmu), h=H,
+               bad={"damping_mass_coefficient": -1.0})
+    r = run_scenario(job, tmp_path)
+    assert r["status"].startswith("refused")
+    np.testing.assert_array_equal(r["after"], r["before"])
+    assert any("damping parameters" in line and "mass_coefficient" in line
+               for line in r["log"])
+
+
 @pytest.mark.parametrize("h", [0.0, -1e-4], ids=["zero", "negative"])
 def test_non_positive_step_size_is_an_error(built_fmu, tmp_path, h):
     job = dict(scenario="step_status", fmu=str(built_fmu), h=h)
