@@ -162,7 +162,7 @@ def interface(reduced: ReducedModel, description: str = "") -> dict:
         outputs=ports(reduced.output_names, reduced.output_units),
         parameters=dict(damping_mass_coefficient=reduced.damping_mass_coefficient,
                         damping_stiffness_coefficient=reduced.damping_stiffness_coefficient),
-        speed_max=reduced.speed_max, stability_threshold=reduced.stability_threshold,
+        speed_max=reduced.speed_max,
         feedthrough=bool(np.any(reduced.D != 0.0)), model_file=MODEL_FILE,
         modules=dict(statespace="statespace.py", stepping="stepping.py"))
 
