@@ -80,7 +80,13 @@ class ReductionOptions:
         Relative frequency difference below which two modes are one lateral pair.
     rank_tolerance : float
         A static-correction direction whose squared M-norm outside the kept modes is
-        below this, relative to its input's response, adds nothing and is dropped.
+        about this, relative to its input's response, adds nothing and is dropped; the
+        cut is made at the widest gap of the spectrum within a factor ``rank_window``.
+    rank_window : float
+        See ``rank_tolerance``.
+    augmentation_tolerance : float
+        ``rank_tolerance`` of the augmentation vectors.  On the default model the count
+        is the same (20) for any value from 1e-10 to 1e-8.
     """
 
     fmax: float | None = 500.0
@@ -90,6 +96,8 @@ class ReductionOptions:
     rigid_frequency: float = 0.1
     pair_tolerance: float = 1e-6
     rank_tolerance: float = 1e-10
+    rank_window: float = 10.0
+    augmentation_tolerance: float = 1e-9
 
 
 @dataclass(frozen=True)
@@ -170,9 +178,43 @@ def _m_orthonormal(X: np.ndarray, M) -> np.ndarray:
 
 def normal_modes(matrices: Matrices) -> tuple[np.ndarray, np.ndarray]:
     """Every mode of the non-rotating undamped problem ``(K, M)``: frequencies [Hz]
-    (ascending) and mass-normalised shapes (dense; meshes up to a few thousand DOFs)."""
-    lam, vec = sla.eigh(matrices.K.toarray(), matrices.M.toarray())
-    return np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi), vec
+    (ascending) and mass-normalised shapes (dense; meshes up to a few thousand DOFs).
+
+    ``K`` and ``M`` do not couple the axial, torsional and two bending-plane DOFs
+    (:data:`PLANES`), so each group is solved alone: every mode is then pure, a lateral
+    pair is one mode of each plane rather than an arbitrary rotation of the two that
+    round-off picks, and the basis built from them is the same from run to run.
+    Signs: the largest entry of each shape is positive.
+    """
+    K, M = matrices.K.toarray(), matrices.M.toarray()
+    n = matrices.n_dof
+    freq, shapes = [], []
+    for mask in _plane_masks(n):
+        idx = np.flatnonzero(mask)
+        lam, vec = sla.eigh(K[np.ix_(idx, idx)], M[np.ix_(idx, idx)])
+        full = np.zeros((n, len(idx)))
+        full[idx] = vec
+        freq.append(np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi))
+        shapes.append(full)
+    freq, shapes = np.concatenate(freq), np.hstack(shapes)
+    order = np.argsort(freq, kind="stable")
+    shapes = shapes[:, order]
+    big = shapes[np.argmax(np.abs(shapes), axis=0), np.arange(n)]
+    return freq[order], shapes * np.sign(big)
+
+
+#: DOF groups that ``K`` and ``M`` do not couple: axial, torsion, (v, psi), (w, theta).
+PLANES = ((U,), (PHI,), (V, PSI), (W, THETA))
+
+
+def _plane_masks(n_dof: int) -> list[np.ndarray]:
+    masks = []
+    for dofs in PLANES:
+        mask = np.zeros(n_dof, bool)
+        for dof in dofs:
+            mask[dof::DOFS_PER_NODE] = True
+        masks.append(mask)
+    return masks
 
 
 class ElasticStatics:
@@ -258,13 +300,13 @@ def ritz_basis(matrices: Matrices, ports: Ports,
     n_static = n_augmented = 0
     if options.static_correction:
         static = _residual(_split_planes(statics.solve(ports.input_map)), kept, M,
-                           options.rank_tolerance)
+                           options.rank_tolerance, options.rank_window)
         n_static = static.shape[1]
         kept = np.hstack([kept, static])
     if options.augmentation:
         loads = np.hstack([op @ kept for op in _coupling_operators(matrices)])
         extra = _residual(_split_planes(statics.solve(loads)), kept, M,
-                          options.rank_tolerance)
+                          options.augmentation_tolerance, options.rank_window)
         n_augmented = extra.shape[1]
         kept = np.hstack([kept, extra])
     lam, vec = sla.eigh(kept.T @ (K @ kept), kept.T @ (M @ kept))
@@ -292,17 +334,11 @@ def _split_planes(X: np.ndarray) -> np.ndarray:
     mixing them (a lateral contact force pushes axially and bends) would couple them in
     the reduced model.  All-zero parts are dropped later as dependent.
     """
-    groups = ((U,), (PHI,), (V, PSI), (W, THETA))
-    parts = []
-    for dofs in groups:
-        mask = np.zeros(X.shape[0], bool)
-        for dof in dofs:
-            mask[dof::DOFS_PER_NODE] = True
-        parts.append(np.where(mask[:, None], X, 0.0))
-    return np.hstack(parts)
+    return np.hstack([np.where(mask[:, None], X, 0.0) for mask in _plane_masks(X.shape[0])])
 
 
-def _residual(X: np.ndarray, basis: np.ndarray, M, tolerance: float) -> np.ndarray:
+def _residual(X: np.ndarray, basis: np.ndarray, M, tolerance: float,
+              window: float) -> np.ndarray:
     """The part of ``X`` M-orthogonal to ``basis`` (M-orthonormal), twice for round-off,
     as an orthonormal set with the dependent directions dropped."""
     norm = np.sqrt(np.einsum("ij,ij->j", X, M @ X))
@@ -311,8 +347,29 @@ def _residual(X: np.ndarray, basis: np.ndarray, M, tolerance: float) -> np.ndarr
         X = X - basis @ (basis.T @ (M @ X))
     gram = X.T @ (M @ X)
     lam, vec = np.linalg.eigh(0.5 * (gram + gram.T))
-    keep = lam > tolerance
-    return X @ (vec[:, keep] / np.sqrt(lam[keep]))
+    lam, vec = lam[::-1], vec[:, ::-1]
+    keep = _rank(lam, tolerance, window)
+    return X @ (vec[:, :keep] / np.sqrt(lam[:keep]))
+
+
+def _rank(lam: np.ndarray, tolerance: float, window: float) -> int:
+    """Number of directions kept from descending Gram eigenvalues ``lam``.
+
+    The spectrum of augmentation vectors decays without a gap, so a plain threshold
+    could fall next to an eigenvalue and round-off (a different BLAS thread count) could
+    move the cut from run to run.  The cut is made instead at the widest ratio between
+    neighbouring eigenvalues among those within a factor ``window`` of ``tolerance``
+    (and their neighbours just outside), which round-off cannot move.
+    """
+    lam = np.maximum(lam, 1e-300)
+    inside = np.flatnonzero((lam >= tolerance / window) & (lam <= tolerance * window))
+    if inside.size == 0:
+        return int(np.count_nonzero(lam > tolerance))
+    first, last = max(inside[0] - 1, 0), min(inside[-1], len(lam) - 2)
+    ratios = lam[first:last + 1] / lam[first + 1:last + 2]
+    if ratios.size == 0:
+        return int(np.count_nonzero(lam > tolerance))
+    return int(first + np.argmax(ratios) + 1)
 
 
 # --------------------------------------------------------------------------- projection
