@@ -18,6 +18,7 @@ from .assembly import DAMPING_CHOICES, FRAMES, assemble, damping_spec, system_at
 from .eigen import EigenOptions, ModeSet, modes
 from .exceptions import EigenSolverError, FrameError, ModelError, ReductionError
 from .model import load_model
+from .reduction_cli import add_reduce_command
 
 DEFAULT_BUILD = Path("build")
 
@@ -150,7 +151,9 @@ def cmd_paper(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="wheelset", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="wheelset", description="Finite-element model of a rotating railway wheelset: "
+        "mesh, modes, Campbell diagram, the paper's tables and the modal reduction.")
     parser.add_argument("--version", action="version", version=f"wheelset {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -191,12 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(handler=cmd_paper)
 
-    try:
-        from .reduction_cli import add_reduce_command
-    except ImportError:  # the reduction command is not part of this build
-        pass
-    else:
-        add_reduce_command(sub)
+    add_reduce_command(sub)
     return parser
 
 
