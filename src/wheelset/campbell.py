@@ -13,7 +13,7 @@ import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
 
 from .assembly import DampingSpec, Matrices, system_at
-from .eigen import EigenOptions, ModeSet, modes
+from .eigen import EigenOptions, ModeSet, damping_ratio, frequency_hz, modes
 
 
 @dataclass(frozen=True)
@@ -62,13 +62,11 @@ class Campbell:
 
     @property
     def frequency_hz(self) -> np.ndarray:
-        return self.eigenvalues.imag / (2.0 * np.pi)
+        return frequency_hz(self.eigenvalues)
 
     @property
     def damping_ratio(self) -> np.ndarray:
-        mag = np.abs(self.eigenvalues)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(mag > 0, -self.eigenvalues.real / mag, 0.0)
+        return damping_ratio(self.eigenvalues)
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,19 @@ from .exceptions import EigenSolverError
 KINDS = ("forward", "backward", "torsional", "axial", "rigid", "mixed")
 
 
+def frequency_hz(eigenvalues: np.ndarray) -> np.ndarray:
+    """``f = beta/(2*pi)`` [Hz] of eigenvalues ``alpha + i*beta``."""
+    return np.asarray(eigenvalues).imag / (2.0 * np.pi)
+
+
+def damping_ratio(eigenvalues: np.ndarray) -> np.ndarray:
+    """Damping coefficient ``D = -alpha/|lambda|`` (paper); 0 for ``lambda = 0``."""
+    eigenvalues = np.asarray(eigenvalues)
+    mag = np.abs(eigenvalues)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(mag > 0, -eigenvalues.real / mag, 0.0)
+
+
 @dataclass(frozen=True)
 class EigenOptions:
     """Numerical choices of the eigen-solution.
@@ -111,15 +124,11 @@ class ModeSet:
 
     @property
     def frequency_hz(self) -> np.ndarray:
-        return self.eigenvalues.imag / (2.0 * np.pi)
+        return frequency_hz(self.eigenvalues)
 
     @property
     def damping_ratio(self) -> np.ndarray:
-        """``D = -alpha/|lambda|``; 0 for a rigid-body mode."""
-        mag = np.abs(self.eigenvalues)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            d = -self.eigenvalues.real / mag
-        return np.where(mag > 0, d, 0.0)
+        return damping_ratio(self.eigenvalues)
 
     def __len__(self) -> int:
         return len(self.eigenvalues)
