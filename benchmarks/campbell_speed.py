@@ -11,17 +11,24 @@ frequencies equal to 1e-8 relative.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-import scipy.linalg as sla
+# Both sides run on single-threaded BLAS (a caller's own setting wins, and is printed):
+# the matrices are small, and on a shared two-core machine a threaded BLAS spends more
+# time synchronising than computing, worst for the Arnoldi side's many small products.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
 
-from wheelset.assembly import assemble, damping_spec, system_at
-from wheelset.campbell import SweepOptions, sweep
-from wheelset.eigen import state_matrix
-from wheelset.model import load_model
+import numpy as np  # noqa: E402
+import scipy.linalg as sla  # noqa: E402
+
+from wheelset.assembly import assemble, damping_spec, system_at  # noqa: E402
+from wheelset.campbell import SweepOptions, sweep  # noqa: E402
+from wheelset.eigen import state_matrix  # noqa: E402
+from wheelset.model import load_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEEDUP_TARGET = 10.0
@@ -39,7 +46,8 @@ def main() -> int:
     damping = damping_spec(model, "model")
     speeds = np.linspace(0.0, model.speed_max, args.speeds)
     print(f"model {model.name}: {matrices.n_dof} DOFs, state dimension {2 * matrices.n_dof}, "
-          f"{args.speeds} speeds 0..{model.speed_max:g} rad/s, damping {damping.frame}")
+          f"{args.speeds} speeds 0..{model.speed_max:g} rad/s, damping {damping.frame}, "
+          f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}")
 
     t0 = time.perf_counter()
     campbell = sweep(matrices, speeds, damping, options=SweepOptions())
