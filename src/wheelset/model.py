@@ -233,9 +233,9 @@ def parse_model(data: dict, *, source: str = "<memory>", sha256: str = "") -> Mo
 
     tables = {}
     for key, (required, optional) in _TABLE_KEYS.items():
+        # A missing table is reported once, as a missing top-level key.
         table = data.get(key, {})
-        tables[key] = table if p.keys(table, key, required if key in data or key != "damping"
-                                      else set(), optional) else {}
+        tables[key] = table if key not in data or p.keys(table, key, required, optional) else {}
 
     mat = tables["material"]
     material = Material(
