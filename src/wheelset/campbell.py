@@ -13,7 +13,7 @@ import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
 
 from .assembly import DampingSpec, Matrices, system_at
-from .eigen import EigenOptions, ModeSet, damping_ratio, frequency_hz, modes
+from .eigen import EigenOptions, EigenvalueMeasures, ModeSet, modes
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class SweepOptions:
 
 
 @dataclass(frozen=True)
-class Campbell:
+class Campbell(EigenvalueMeasures):
     """Tracked modes over speed.
 
     Attributes
@@ -60,13 +60,6 @@ class Campbell:
     frame: str
     damping: str
 
-    @property
-    def frequency_hz(self) -> np.ndarray:
-        return frequency_hz(self.eigenvalues)
-
-    @property
-    def damping_ratio(self) -> np.ndarray:
-        return damping_ratio(self.eigenvalues)
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,20 @@ def damping_ratio(eigenvalues: np.ndarray) -> np.ndarray:
         return np.where(mag > 0, -eigenvalues.real / mag, 0.0)
 
 
+class EigenvalueMeasures:
+    """``frequency_hz`` and ``damping_ratio`` of a result's ``eigenvalues``."""
+
+    eigenvalues: np.ndarray
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        return frequency_hz(self.eigenvalues)
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        return damping_ratio(self.eigenvalues)
+
+
 @dataclass(frozen=True)
 class EigenOptions:
     """Numerical choices of the eigen-solution.
@@ -96,7 +110,7 @@ class EigenOptions:
 
 
 @dataclass(frozen=True)
-class ModeSet:
+class ModeSet(EigenvalueMeasures):
     """Modes of a system at one speed, ordered by ``|lambda|``.
 
     Attributes
@@ -121,14 +135,6 @@ class ModeSet:
     speed: float
     frame: str
     damping: str = "none"
-
-    @property
-    def frequency_hz(self) -> np.ndarray:
-        return frequency_hz(self.eigenvalues)
-
-    @property
-    def damping_ratio(self) -> np.ndarray:
-        return damping_ratio(self.eigenvalues)
 
     def __len__(self) -> int:
         return len(self.eigenvalues)
