@@ -8,12 +8,14 @@ linear_sum_assignment``), so a branch keeps its identity where frequencies cross
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
+from tqdm import tqdm
 
 from .assembly import DampingSpec, Matrices, system_at
-from .eigen import EigenOptions, EigenvalueMeasures, ModeSet, modes
+from .eigen import EigenOptions, EigenvalueMeasures, modes
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,6 @@ class Campbell(EigenvalueMeasures):
     damping: str
 
 
-
 @dataclass(frozen=True)
 class CriticalSpeed:
     """A crossing of a whirl branch with the ``harmonic`` x speed line."""
@@ -99,17 +100,12 @@ def sweep(matrices: Matrices, speeds, damping: DampingSpec, frame: str = "inerti
     speeds = np.asarray(speeds, dtype=float)
     if speeds.ndim != 1 or len(speeds) < 2 or np.any(np.diff(speeds) <= 0):
         raise ValueError("speeds: expected at least two strictly increasing speeds")
-    iterator = speeds
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(speeds, desc="Campbell", unit="speed", leave=False)
     n = options.count
     values = np.zeros((len(speeds), n), complex)
     macs = np.ones((len(speeds), n))
     previous: np.ndarray | None = None
-    last: ModeSet | None = None
-    for i, speed in enumerate(iterator):
+    for i, speed in enumerate(tqdm(speeds, desc="Campbell", unit="speed", leave=False,
+                                   disable=not progress)):
         found = modes(system_at(matrices, speed, damping, frame), n + options.margin,
                       options.eigen, damping.frame)
         if previous is None:
@@ -121,8 +117,7 @@ def sweep(matrices: Matrices, speeds, damping: DampingSpec, frame: str = "inerti
             macs[i] = mac[np.arange(n), order]
         values[i] = found.eigenvalues[order]
         previous = found.shapes[:, order]
-        last = found
-        kinds = tuple(last.kinds[j] for j in order)
+    kinds = tuple(found.kinds[j] for j in order)  # at the highest speed
     return Campbell(speeds=speeds, eigenvalues=values, kinds=kinds, mac=macs, frame=frame,
                     damping=damping.frame)
 
@@ -156,29 +151,35 @@ def max_growth_rate(matrices: Matrices, speed: float, damping: DampingSpec,
     return float(np.max(elastic.real))
 
 
+def first_unstable_speed(growth: Callable[[float], float], speed_max: float,
+                         grid: int = 41, xtol: float = 1e-6,
+                         progress: bool = False) -> float | None:
+    """Lowest speed in ``0..speed_max`` where ``growth(speed) > 0`` [rad/s], or None.
+
+    A grid of ``grid`` speeds brackets the first sign change, Brent's method refines it
+    to ``xtol`` relative.
+    """
+    speeds = np.linspace(0.0, speed_max, grid)
+    if growth(speeds[0]) > 0:
+        return 0.0
+    for a, b in tqdm(list(zip(speeds[:-1], speeds[1:])), desc="stability scan",
+                     disable=not progress, leave=False):
+        if growth(b) > 0:
+            return float(brentq(growth, a, b, xtol=xtol * b, rtol=1e-12))
+    return None
+
+
 def stability_threshold(matrices: Matrices, damping: DampingSpec, speed_max: float,
                         count: int = 8, options: EigenOptions = EigenOptions(),
                         grid: int = 41, xtol: float = 1e-6) -> float | None:
     """The lowest speed in ``0..speed_max`` where some mode has ``alpha > 0`` [rad/s].
 
-    A grid of ``grid`` speeds brackets the first sign change of the largest growth
-    rate, Brent's method then finds it to ``xtol`` relative.  ``None`` when every mode
-    is stable up to ``speed_max``.  Without damping every ``alpha`` is zero up to
-    round-off and the threshold is undefined: it returns ``None`` there.
+    The largest growth rate of the lowest ``count`` modes, through
+    :func:`first_unstable_speed`.  ``None`` when every mode is stable up to
+    ``speed_max``.  Without damping every ``alpha`` is zero up to round-off and the
+    threshold is undefined: it returns ``None`` there.
     """
     if damping.frame == "none" and not matrices.C_bearing.nnz:
         return None
-    speeds = np.linspace(0.0, speed_max, grid)
-
-    def growth(w: float) -> float:
-        return max_growth_rate(matrices, w, damping, count, options)
-
-    previous = growth(speeds[0])
-    if previous > 0:
-        return 0.0
-    for a, b in zip(speeds[:-1], speeds[1:]):
-        current = growth(b)
-        if current > 0:
-            return float(brentq(growth, a, b, xtol=xtol * b, rtol=1e-12))
-        previous = current
-    return None
+    return first_unstable_speed(
+        lambda w: max_growth_rate(matrices, w, damping, count, options), speed_max, grid, xtol)

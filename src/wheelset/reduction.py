@@ -33,24 +33,22 @@ from __future__ import annotations
 import datetime
 import math
 from dataclasses import asdict, dataclass, replace
-from typing import Callable
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.optimize import brentq
 from tqdm import tqdm
 
 from . import __version__
 from .assembly import Matrices, assemble, damping_spec, system_at
-from .campbell import stability_threshold
+from .campbell import first_unstable_speed, stability_threshold
 from .eigen import EigenOptions, modes
 from .elements import DOFS_PER_NODE, PHI, PSI, THETA, U, V, W
 from .exceptions import ReductionError
 from .model import Model
 from .ports import Ports, build_ports
-from .statespace import ReducedModel, speed_affine
+from .statespace import ReducedModel
 
 
 @dataclass(frozen=True)
@@ -469,24 +467,6 @@ def full_static_gain(reduction: Reduction) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- stability
-
-def first_unstable_speed(growth: Callable[[float], float], speed_max: float,
-                         grid: int = 41, xtol: float = 1e-6,
-                         progress: bool = False) -> float | None:
-    """Lowest speed in ``0..speed_max`` where ``growth(speed) > 0`` [rad/s], or None.
-
-    A grid of ``grid`` speeds brackets the first sign change, Brent's method refines it
-    to ``xtol`` relative.
-    """
-    speeds = np.linspace(0.0, speed_max, grid)
-    if growth(speeds[0]) > 0:
-        return 0.0
-    for a, b in tqdm(list(zip(speeds[:-1], speeds[1:])), desc="stability scan",
-                     disable=not progress, leave=False):
-        if growth(b) > 0:
-            return float(brentq(growth, a, b, xtol=xtol * b, rtol=1e-12))
-    return None
-
 
 def reduced_stability_threshold(reduced: ReducedModel, speed_max: float, grid: int = 41,
                                 xtol: float = 1e-6, progress: bool = False) -> float | None:
