@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from fmu_helpers import (FORCES, ROOT, built_fmu, constant_input, damaged_copy,  # noqa: F401
+from fmu_helpers import (ROOT, built_fmu, constant_input, damaged_copy,  # noqa: F401
                          reduced_for_fmu, run_scenario)
 
 from wheelset import statespace

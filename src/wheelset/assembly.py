@@ -122,7 +122,6 @@ def _scatter(n_dof: int, blocks) -> sp.csr_matrix:
     """Sum dense blocks ``(first_dof, matrix)`` into a sparse matrix."""
     rows, cols, vals = [], [], []
     for first, block in blocks:
-        size = block.shape[0]
         r, c = np.nonzero(block)
         rows.append(r + first)
         cols.append(c + first)

@@ -22,7 +22,7 @@ Two solvers, chosen by :class:`EigenOptions`:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla

@@ -9,7 +9,7 @@ consequence of the reconstructed geometry.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -61,13 +61,10 @@ class PaperTables:
     extra2: tuple[str, ...]  #: modes of ours that the paper's first eight do not list
 
     def as_dict(self) -> dict:
-        def row(r: Row) -> dict:
-            return {k: v for k, v in r.__dict__.items()}
-
         return {"model": self.model, "speed": PAPER_SPEED,
                 "stiffness_coefficient": PAPER_STIFFNESS_COEFFICIENT,
-                "table1": [row(r) for r in self.table1],
-                "table2": [row(r) for r in self.table2], "not_in_paper": list(self.extra2)}
+                "table1": [asdict(r) for r in self.table1],
+                "table2": [asdict(r) for r in self.table2], "not_in_paper": list(self.extra2)}
 
     def markdown(self) -> str:
         return _markdown(self)
