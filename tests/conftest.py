@@ -21,6 +21,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+import scipy.linalg as sla  # noqa: E402
 
 from wheelset.assembly import assemble, damping_spec, system_at  # noqa: E402
 from wheelset.eigen import EigenOptions, modes  # noqa: E402
@@ -78,6 +79,15 @@ def model_modes(model, speed: float = 0.0, count: int = 12, damping: str = "none
     """Lowest modes of a model at one speed."""
     system = system_at(assemble(model), speed, damping_spec(model, damping), frame)
     return modes(system, count, options)
+
+
+def spectral_radius(model) -> float:
+    """Largest ``|lambda|`` [1/s] of the undamped model at rest, ``sqrt`` of the largest
+    eigenvalue of ``(K, M)``: a dense eigen-solver's backward error is about ``eps`` times
+    it, the scale of the round-off in every eigenvalue it returns."""
+    matrices = assemble(model)
+    return float(np.sqrt(sla.eigh(matrices.K.toarray(), matrices.M.toarray(),
+                                  eigvals_only=True)[-1]))
 
 
 def of_kind(mode_set, *kinds: str) -> np.ndarray:

@@ -237,6 +237,7 @@ def test_convergence_to_the_monolithic_loop(convergence):
     assert 0.85 < order < 1.15
 
 
+@pytest.mark.slow  # two 2.5 us co-simulations of 0.2 s and their ERA: two minutes
 @pytest.mark.parametrize("omega, excited", [(0.0, 6), (-700.0, 6)],
                          ids=["rest", "speed.max"])
 def test_closed_loop_poles_by_era(package, runs, omega, excited):

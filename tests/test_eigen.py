@@ -222,9 +222,13 @@ def test_zero_eigenvalue_count_follows_the_structure(default_data, mass_coeffici
         shaft = assemble(model).M_shaft
         rate = -mass_coefficient * (spin @ (shaft @ spin)) / (spin @ (system.M @ spin))
         real = found.eigenvalues[found.eigenvalues.imag == 0][1:]
-        # First order in a: a*M_s also couples the spin to the elastic torsion modes
-        # (relative effect ~ (a / omega_torsion) = 5e-3, squared 2.5e-5).
-        assert real[0].real == pytest.approx(rate, rel=1e-4)
+        # The decaying root sits beside the spin's zero: lambda^2 + r*lambda + delta = 0,
+        # so a round-off stiffness delta ~ eps*rho(A) (the balanced dense solver's
+        # backward error; rho the spectral radius, 3.9e8 1/s here) moves it by delta/r:
+        # 1.4e-4 relative.  The neglected second order in a (the spin's coupling to the
+        # torsion modes, sum (d_0k/omega_k)^2) is 4e-10 here, far below that.
+        rho = np.abs(sla.eigvals(state_matrix(system))).max()
+        assert real[0].real == pytest.approx(rate, rel=10 * np.finfo(float).eps * rho / rate**2)
 
 
 def test_arnoldi_does_not_switch_solvers_silently(coarse_default_model):

@@ -110,14 +110,21 @@ def monolithic_system(desc) -> hunting.HuntingSystem:
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    """``{factor: (speed, History)}``: the package built once (native wheelset FMU for
-    this machine), run at each speed in its own process."""
+def package(tmp_path_factory):
+    """``(description, SSP package, its folder)``: the package built once (native
+    wheelset FMU for this machine)."""
     out = tmp_path_factory.mktemp("hunting_cosim")
     desc = system.load_description(DESCRIPTION)
     fmu = system.build_wheelset_fmu(desc.model, out / "ru1sh_free.fmu", "native",
                                     platforms=("linux64",), step=desc.step)
-    ssp = system.build_ssp(desc, out / "hunting.ssp", fmu, out)
+    return desc, system.build_ssp(desc, out / "hunting.ssp", fmu, out), out
+
+
+@pytest.fixture(scope="module")
+def runs(package):
+    """``(description, {factor: (speed, History)}, folder)``: the package run at each
+    speed in its own process."""
+    desc, ssp, out = package
     r0 = desc.contacts["left_wheel"].rolling_radius
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     started = {}
@@ -153,6 +160,7 @@ def lateral_signals(desc, history: system.History) -> np.ndarray:
     return np.column_stack([y, yaw * g.parameters["semi_distance"]])
 
 
+@pytest.mark.slow  # the hunting package built and co-simulated at two speeds: 80 s
 @pytest.mark.parametrize("factor", FACTORS, ids=["below", "above"])
 def test_cosimulated_hunting_rate_is_the_monolithic_eigenvalue(runs, factor):
     desc, histories, _ = runs
@@ -182,11 +190,11 @@ def test_cosimulated_hunting_rate_is_the_monolithic_eigenvalue(runs, factor):
     assert 0.5 * expected < late / early < 2.0 * expected
 
 
-def test_component_fmus_validate_with_unique_identifiers(runs):
+def test_component_fmus_validate_with_unique_identifiers(package):
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
-    out = runs[2]
+    out = package[2]
     identifiers = set()
     for fmu in ("ru1sh_free.fmu", "rolling_contact.fmu", "primary_suspension.fmu"):
         assert validate_fmu(str(out / fmu)) == []

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from conftest import STEEL, model_modes, observed_rate, pair_frequencies, shaft_dict
+from conftest import (STEEL, model_modes, observed_rate, pair_frequencies, shaft_dict,
+                      spectral_radius)
 from test_elements import SECTIONS, V_PLANE, W_PLANE, T, block, rigid_motions
 from wheelset.assembly import assemble
 from wheelset.elements import PSI, V, shaft, timoshenko
@@ -259,9 +260,14 @@ def test_the_default_wheelset_with_timoshenko_elements(default_data):
     lateral = [i for i, k in enumerate(eb.kinds[:9]) if k in ("forward", "backward")]
     drop = 1 - ts.frequency_hz[lateral] / eb.frequency_hz[lateral]
     assert np.all(drop > 0) and np.all(np.diff(drop[::2]) > 0)
+    # Same torsion and axial matrices, so the frequencies differ by the dense solver's
+    # round-off alone: about eps*rho(A) absolute (rho the state matrix's spectral radius,
+    # 1.7e6 rad/s), 1e-13 of the 344 Hz axial mode; 100 times that allows for the size.
+    rho = spectral_radius(parse_model(default_data))
     for kind in ("torsional", "axial"):
         i = eb.kinds.index(kind)
-        assert ts.frequency_hz[i] == pytest.approx(eb.frequency_hz[i], rel=1e-12)
+        round_off = np.finfo(float).eps * rho / (2 * np.pi * eb.frequency_hz[i])
+        assert ts.frequency_hz[i] == pytest.approx(eb.frequency_hz[i], rel=100 * round_off)
 
 
 def test_the_reduction_of_a_timoshenko_wheelset_meets_its_targets(default_data):
