@@ -27,6 +27,10 @@ from wheelset.assembly import assemble, damping_spec, system_at  # noqa: E402
 from wheelset.eigen import EigenOptions, modes  # noqa: E402
 from wheelset.model import load_model, parse_model  # noqa: E402
 
+# The FMU fixtures (the default model reduced and built once per session) are plugins, so
+# that every test module shares one instance of each instead of building its own.
+pytest_plugins = ("fmu_helpers", "native_helpers")
+
 DEFAULT_MODEL_PATH = Path(__file__).resolve().parents[1] / "models" / "ru1sh_wheelset.toml"
 
 STEEL = {"youngs_modulus": 2.1e11, "shear_modulus": 8.076e10, "density": 7850.0}

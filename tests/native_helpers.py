@@ -7,11 +7,10 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from fmu_helpers import reduced_for_fmu  # noqa: F401  (fixture)
 
 
 @pytest.fixture(scope="session")
-def native_build(tmp_path_factory, reduced_for_fmu):  # noqa: F811
+def native_build(tmp_path_factory, reduced_for_fmu):
     """``(path, TableCheck)`` of the default model's native FMU."""
     from wheelset.native import build_native_fmu
 

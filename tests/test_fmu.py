@@ -13,8 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_helpers import (ROOT, built_fmu, constant_input, damaged_copy,  # noqa: F401
-                         reduced_for_fmu, run_scenario)
+from fmu_helpers import ROOT, constant_input, damaged_copy, run_scenario
 
 from wheelset import statespace
 from wheelset.stepping import Stepper

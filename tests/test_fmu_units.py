@@ -8,7 +8,6 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from fmu_helpers import built_fmu, reduced_for_fmu  # noqa: F401  (fixtures)
 
 from wheelset import fmu as fmu_build
 from wheelset.identify import EraOptions, era

@@ -29,13 +29,15 @@ SPEED_IDS = [f"omega{s:+g}" for s in SPEEDS]
 
 
 @pytest.fixture(scope="module")
-def reduced(default_model):
-    return reduce_for_fmu(default_model)
+def reduced(reduced_for_fmu):
+    """The default model reduced for the FMU, shared with the other FMU tests."""
+    return reduced_for_fmu
 
 
 @pytest.fixture(scope="module")
-def fmu(reduced, tmp_path_factory):
-    return build_fmu(reduced, tmp_path_factory.mktemp("identities") / "ru1sh.fmu")
+def fmu(built_fmu):
+    """The default model's (pythonfmu) FMU, shared with the other FMU tests."""
+    return built_fmu
 
 
 def held_run(fmu, speed: float, forces: dict, stop: float = 0.05, h: float = 1e-4) -> dict:

@@ -18,9 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from fmu_helpers import (ROOT, built_fmu, constant_input, reduced_for_fmu,  # noqa: F401
-                         run_scenario)
-from native_helpers import native_build, native_dir, native_fmu  # noqa: F401
+from fmu_helpers import ROOT, constant_input, run_scenario
 
 from wheelset import statespace
 

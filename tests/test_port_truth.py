@@ -80,8 +80,11 @@ def variant(request, tmp_path_factory):
     data = VARIANTS[name](tomllib.loads(DEFAULT_MODEL.read_text()))
     model = parse_model(data)
     work = tmp_path_factory.mktemp(f"truth_{name}_{backend}")
-    fmu = work / f"{model.name}.fmu"
-    build(reduce_for_fmu(model), fmu, backend=backend)
+    if name == "default":  # the session's FMUs of the default model
+        fmu = request.getfixturevalue("native_fmu" if backend == "native" else "built_fmu")
+    else:
+        fmu = work / f"{model.name}.fmu"
+        build(reduce_for_fmu(model), fmu, backend=backend)
     runs = {f"{speed:g}/{kind}": dict(fmu=str(fmu), stop_time=STEPS * H, output_interval=H,
                                       input=signal(kind, speed))
             for speed in SPEEDS for kind in SIGNALS}

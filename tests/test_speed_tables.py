@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from fmu_helpers import reduced_for_fmu  # noqa: F401  (fixture)
 
 from wheelset.fmu import FmuBuildError, checked_table
 from wheelset.stepping import (SpeedTable, Stepper, TableStepper, chebyshev_weights,
