@@ -13,6 +13,7 @@ import scipy.signal as signal
 
 from wheelset import coupled, cosim, track
 from wheelset.assembly import assemble, damping_spec, system_at
+from wheelset.eigen import match_eigenvalues
 from wheelset.coupling_study import delay_limit, single_mass_radius, single_mass_stable_step
 
 CONTACT = track.ContactParameters()
@@ -90,10 +91,14 @@ def test_closed_loop_eigenvalues_equal_the_assembled_pencil(coarse, omega):
     full = np.linalg.eigvals(A)
     # the full pencil keeps the free spin (a double zero) that the loop takes out
     full = full[np.abs(full) > 1.0]  # the loop's slowest mode is near 100 1/s
-    low = np.sort_complex(lam[(np.abs(lam) < 2e4) & (lam.imag >= 0)])
-    ref = np.sort_complex(full[(np.abs(full) < 2e4) & (full.imag >= 0)])
+    # Every eigenvalue below 2e4 1/s, both halves of each pair: a near-double real pair
+    # comes out of round-off as two reals or as a pair with a tiny imaginary part, so
+    # keeping one half would count it once or twice.
+    low, ref = lam[np.abs(lam) < 2e4], full[np.abs(full) < 2e4]
     assert len(low) == len(ref)
-    np.testing.assert_allclose(low, ref, rtol=1e-7)
+    # One-to-one matching; 1e-7: such a near-double pair moves by sqrt(eps) = 1.5e-8
+    # relative under round-off, the others by eps times the spectral radius over lambda.
+    np.testing.assert_allclose(low[match_eigenvalues(ref, low)], ref, rtol=1e-7)
 
 
 def test_static_equilibrium_and_rigid_estimate(coarse):

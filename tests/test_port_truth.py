@@ -55,9 +55,12 @@ def signal(kind: str, speed: float) -> dict:
     stop = STEPS * H
     if kind == "held":
         time, on = [0.0, stop], [1.0, 1.0]
-    else:  # the pulse ends on a communication point: fmpy applies the value after it
+    else:  # ramped off in the middle half of the last step on: no input event (fmpy
+        # would step to one) and no communication point on the ramp, so the host's
+        # rounding of its time grid cannot move the end (a jump on the point at which it
+        # is off went either way: fmpy's grid differs between numpy 1.26 and 2)
         end = PULSE_STEPS * H
-        time, on = [0.0, end, end, stop], [1.0, 1.0, 0.0, 0.0]
+        time, on = [0.0, end - 0.75 * H, end - 0.25 * H, stop], [1.0, 1.0, 0.0, 0.0]
     return {"time": time, "omega": [speed] * len(time),
             **{k: [v * s for s in on] for k, v in FORCE.items()}}
 

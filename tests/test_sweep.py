@@ -24,6 +24,7 @@ from wheelset.sweep import (ResultStore, RunOptions, StudyError, load_study, mod
 from wheelset.sweep.evaluate import assemble_data, pulse_response
 from wheelset.sweep.spec import locate, samples
 
+from conftest import spectral_radius
 from full_reference import FullModel
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -284,7 +285,10 @@ def test_shaft_theory_as_a_string_parameter(coarse_data, tmp_path):
         eb, timoshenko = column(table, f"f_{name}_at_0")
         assert timoshenko < eb * (1 - 1e-4)
     eb, timoshenko = column(table, "f_torsional1_at_0")
-    assert timoshenko == pytest.approx(eb, rel=1e-12)
+    # the same torsion matrices: the dense solver's round-off alone, eps*rho absolute
+    rho = spectral_radius(parse_model(coarse_data))
+    round_off = np.finfo(float).eps * rho / (2 * np.pi * eb)
+    assert timoshenko == pytest.approx(eb, rel=100 * round_off)
 
 
 def test_pulse_peak_against_the_full_model(coarse_data):

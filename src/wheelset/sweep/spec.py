@@ -685,7 +685,9 @@ def samples(method: str, count: int, seed: int, distributions) -> np.ndarray:
 
     d = len(distributions)
     if method == "lhs":
-        unit = qmc.LatinHypercube(d=d, rng=np.random.default_rng(seed)).random(count)
+        # ``seed`` is the keyword of every scipy the project admits (1.15 added ``rng``
+        # as its new name); given a Generator, both use it as it is.
+        unit = qmc.LatinHypercube(d=d, seed=np.random.default_rng(seed)).random(count)
     else:
         unit = np.random.default_rng(seed).random((count, d))
     out = np.empty_like(unit)
