@@ -1,7 +1,7 @@
 """Build, check and validate the wheelset FMU.
 
     python build_fmu.py [MODEL] [--fmax HZ | --modes N] [--backend native|pythonfmu]
-                        [-o build/NAME.fmu]
+                        [-o build/NAME.fmu] [--quiet]
 
 Reduces the model (default ``models/ru1sh_wheelset.toml``), packages the FMU (atomically:
 a failed build leaves none) with the chosen backend (``native``, the default: generated
@@ -10,7 +10,9 @@ Python slave), checks its speed table against the exact steps over a fine speed 
 checks its model description with fmpy, validates it in
 the time domain against the full finite-element model, writes the report under
 ``build/`` and prints the result table.  Exit status 0 when every target is met; 1 when a
-target is missed and 2 when the build itself fails, leaving no FMU in either case.
+target is missed and 2 when the build itself fails, leaving no FMU in either case (one
+message ``build_fmu.py: error: ...``, as a usage error).  On a terminal, a line on
+stderr names each stage as it starts (``--quiet``: none).
 
 The process ends with ``os._exit`` after flushing: the pythonfmu wrapper can abort at
 interpreter shutdown after FMUs have run in the process, and that must not turn a
@@ -33,18 +35,21 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 
 from wheelset import statespace  # noqa: E402
 from wheelset.assembly import SUPPORTS  # noqa: E402
-from wheelset.exceptions import ModelError, ReductionError  # noqa: E402
-from wheelset.fileio import write_text  # noqa: E402
-from wheelset.fmu import (BACKENDS, FmuBuildError, build, default_step,  # noqa: E402
-                          identifiers, reduce_for_fmu, run_then_exit)
+from wheelset.commandline import add_quiet, error, reported  # noqa: E402
+from wheelset.fileio import atomic_path, write_text  # noqa: E402
+from wheelset.fmu import (BACKENDS, build, default_step, identifiers,  # noqa: E402
+                          reduce_for_fmu, run_then_exit)
 from wheelset.fmu_validation import markdown, table, validate  # noqa: E402
 from wheelset.model import load_model  # noqa: E402
 from wheelset.plots import validation as plots  # noqa: E402
+from wheelset.progress import Stages, wanted  # noqa: E402
 from wheelset.reduction import ReductionOptions  # noqa: E402
+
+PROG = "build_fmu.py"
 
 
 def parse(argv):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     parser.add_argument("model", nargs="?", default="models/ru1sh_wheelset.toml")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--fmax", type=float, help="keep every elastic mode below HZ "
@@ -56,20 +61,24 @@ def parse(argv):
     parser.add_argument("--backend", choices=BACKENDS, default="native",
                         help="native (C, no Python at run time; default) or pythonfmu")
     parser.add_argument("-o", "--output", help="FMU file (default build/<model name>.fmu)")
+    add_quiet(parser)
     return parser.parse_args(argv)
 
 
 def run(argv) -> int:
     args = parse(argv)
-    try:
-        model = load_model(args.model)
-        options = (ReductionOptions(fmax=None, modes=args.modes, supports=args.supports)
-                   if args.modes else ReductionOptions(fmax=args.fmax or 500.0,
-                                                       supports=args.supports))
-        reduced = reduce_for_fmu(model, options)
-    except (ModelError, ReductionError, OSError) as exc:
-        print(f"build_fmu: {exc}", file=sys.stderr)
-        return 2
+    return reported(PROG, lambda: build_and_validate(args, Stages(PROG, wanted(args.quiet))))
+
+
+def build_and_validate(args, stage: Stages) -> int:
+    """Reduce, build, check and validate; the exit status (model, reduction and build
+    errors raise, for :func:`wheelset.commandline.reported`)."""
+    model = load_model(args.model)
+    options = (ReductionOptions(fmax=None, modes=args.modes, supports=args.supports)
+               if args.modes else ReductionOptions(fmax=args.fmax or 500.0,
+                                                   supports=args.supports))
+    stage(f"reducing {model.source} ({args.supports} supports)")
+    reduced = reduce_for_fmu(model, options, progress=stage.enabled)
     name = reduced.metadata["model_name"]  # the model's, with the variant
     target = Path(args.output or f"build/{name}.fmu")
     out = target.parent
@@ -78,11 +87,8 @@ def run(argv) -> int:
     # every target is met, so a failed build leaves no FMU behind.
     with tempfile.TemporaryDirectory(dir=out, prefix=f".{target.stem}.") as tmp:
         candidate = Path(tmp) / target.name
-        try:
-            check = build(reduced, candidate, model.description, backend=args.backend)
-        except FmuBuildError as exc:
-            print(f"build_fmu: {exc}", file=sys.stderr)
-            return 2
+        stage(f"building the {args.backend} FMU and checking its speed table")
+        check = build(reduced, candidate, model.description, backend=args.backend)
         _, identifier = identifiers(name)
         print(f"built {target} (model identifier {identifier}, {reduced.n_states} states, "
               f"default step {default_step(reduced):g} s, {args.backend} backend); model "
@@ -94,7 +100,9 @@ def run(argv) -> int:
             print(f"compiled Linux binary: steps from random states (101 speeds over the "
                   f"range, above it, changed damping) equal exact steps to "
                   f"{check.binary_error:.1e} relative (target 1e-12)")
-        statespace.save(reduced, out / f"{name}_fmu_model.npz")
+        with atomic_path(out / f"{name}_fmu_model.npz") as tmp_npz:
+            statespace.save(reduced, tmp_npz)
+        stage("validating the FMU in the time domain against the full model")
         report = validate(str(candidate), model, reduced)
         stem = f"{name}_fmu_validation"
         figures = {
@@ -107,9 +115,8 @@ def run(argv) -> int:
         print(table(report))
         print(f"report: {path}")
         if not report.passed:
-            print("validation FAILED, no FMU written:\n"
-                  + "\n".join(f"  {f}" for f in report.failures), file=sys.stderr)
-            return 1
+            return error(PROG, "validation FAILED, no FMU written:\n"
+                         + "\n".join(f"  {f}" for f in report.failures), status=1)
         os.replace(candidate, target)
     print("validation passed: every target met")
     return 0

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from wheelset.cli import main
+
+from terminal import on_terminal, redirected
 
 MODEL = str(Path(__file__).resolve().parents[1] / "models" / "ru1sh_wheelset.toml")
 
@@ -164,3 +167,124 @@ def test_mesh_json_of_a_timoshenko_model_gives_each_shear_coefficient(capsys, tm
     assert all(tube_limit < k < solid_limit for k in kappas)
     _, out, _ = run(capsys, "mesh", MODEL, "--json")
     assert "shear_coefficient" not in json.loads(out)["elements"][0]
+
+
+# --------------------------------------------------------------------------- one error form
+
+ROOT = Path(__file__).resolve().parents[1]
+DESCRIPTION = str(ROOT / "systems" / "closed_loop.toml")
+STUDY = str(ROOT / "studies" / "wear.toml")
+#: Every command and subcommand with arguments it accepts, its name in messages, and the
+#: position of the file it reads (model, study or description).
+COMMANDS = [
+    (["mesh", MODEL], "wheelset mesh", 1),
+    (["modes", MODEL, "--speed", "0"], "wheelset modes", 1),
+    (["campbell", MODEL], "wheelset campbell", 1),
+    (["shapes", MODEL, "--speed", "0"], "wheelset shapes", 1),
+    (["paper", MODEL], "wheelset paper", 1),
+    (["reduce", MODEL], "wheelset reduce", 1),
+    (["sweep", STUDY, "--workers", "0"], "wheelset sweep", 1),
+    (["hunting", MODEL], "wheelset hunting", 1),
+    (["system", "build", DESCRIPTION], "wheelset system build", 2),
+    (["system", "run", DESCRIPTION], "wheelset system run", 2),
+    (["system", "study", DESCRIPTION], "wheelset system study", 2),
+    (["build_fmu.py", MODEL], "build_fmu.py", 1),
+]
+IDS = [prog.replace("wheelset ", "").replace(" ", "-") for _, prog, _ in COMMANDS]
+
+
+def failed(argv, capsys, cwd):
+    """Exit status and stderr of a command that fails before any work: in this process
+    for the plain commands; in its own for ``system`` (which ends through os._exit) and
+    for build_fmu.py (a script)."""
+    if argv[0] in ("system", "build_fmu.py"):
+        done = redirected(argv, cwd, timeout=120)
+        return done.returncode, done.stderr
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's usage error
+        code = exc.code
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, prog, _", COMMANDS, ids=IDS)
+def test_a_bad_option_gives_the_usage_and_one_error(capsys, tmp_path, argv, prog, _):
+    code, err = failed([*argv, "--no-such-option"], capsys, tmp_path)
+    assert code == 2, err
+    assert err.startswith(f"usage: {prog} "), err
+    assert "[--quiet]" in err  # every command has it
+    assert err.endswith(f"\n{prog}: error: unrecognized arguments: --no-such-option\n"), err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv, prog, position", COMMANDS, ids=IDS)
+def test_a_missing_input_file_gives_one_error(capsys, tmp_path, argv, prog, position):
+    missing = tmp_path / "nope.toml"
+    argv = [*argv[:position], str(missing), *argv[position + 1:]]
+    code, err = failed(argv, capsys, tmp_path)
+    assert code == 2, err
+    assert re.fullmatch(rf"{re.escape(prog)}: error: {re.escape(str(missing))}: cannot read "
+                        r"[a-z ]+ \(No such file or directory\)\n", err), err
+
+
+# --------------------------------------------------------------------------- progress
+
+#: Quick runs of the long commands, and what each draws on a terminal: a tqdm bar or a
+#: stage line.
+PROGRESS = {
+    "campbell": (["campbell", "coarse.toml", "--speeds", "3", "-o", "out/c"],
+                 r"Campbell: +\d+%\||stability scan: +\d+%\|"),
+    "hunting": (["hunting", "coarse.toml", "--conicity", "0.2", "--sweep", "3", "-o", "out/h"],
+                r"wheelset hunting: conicity 0\.2, flexible wheelset: [^\r\n]* \.\.\."),
+    "reduce": (["reduce", "coarse.toml", "--no-plots", "--report-dir", "out"],
+               r"report speeds: +\d+%\|"),
+    "sweep": (["sweep", "mini.toml", "--workers", "0", "--no-plots", "-o", "out"],
+              r"sweep: +\d+%\|"),
+    "build_fmu": (["build_fmu.py", "coarse.toml", "--modes", "2", "--backend", "pythonfmu",
+                   "-o", "out/c.fmu"], r"build_fmu\.py: reducing coarse\.toml [^\r\n]* \.\.\."),
+}
+#: The system commands take minutes: seen on a terminal as they start (build_fmu.py off
+#: a terminal and ``system build`` with --quiet: tests/test_system_command.py).
+SYSTEM_PROGRESS = {
+    "system-build": (["system", "build", DESCRIPTION, "-o", "out/closed_loop.ssp"],
+                     r"wheelset system build: building the free wheelset FMU \(native "
+                     r"backend\) in out/closed_loop \.\.\."),
+    "system-run": (["system", "run", DESCRIPTION, "--build-dir", "out"],
+                   r"wheelset system run: building the free wheelset FMU"),
+    "system-study": (["system", "study", DESCRIPTION, "--build-dir", "out"],
+                     r"wheelset system study: reducing the model \(free supports\) \.\.\."),
+}
+
+
+@pytest.fixture
+def inputs(tmp_path):
+    """A coarse model file and a two-variant study of it, in the working folder."""
+    (tmp_path / "coarse.toml").write_text(Path(MODEL).read_text().replace(
+        "max_element_length = 0.05", "max_element_length = 0.25"))
+    (tmp_path / "mini.toml").write_text(
+        'model = "coarse.toml"\n[[parameters]]\npath = "disks.left_wheel.mass"\n'
+        'values = [300.0, 330.0]\n[quantities]\nspeeds = [0.0]\nbranches = ["forward1"]\n'
+        'campbell_speeds = 4\nthreshold_grid = 6\n')
+    return tmp_path
+
+
+@pytest.mark.parametrize("name", [*PROGRESS, *SYSTEM_PROGRESS])
+def test_progress_on_a_terminal(inputs, name):
+    argv, drawn = {**PROGRESS, **SYSTEM_PROGRESS}[name]
+    run = on_terminal(argv, inputs, until=re.compile(drawn))
+    assert run.returncode is None, f"ended ({run.returncode}) without drawing: {run.stderr!r}"
+
+
+@pytest.mark.parametrize("name", [n for n in PROGRESS if n != "build_fmu"])
+def test_no_progress_into_a_redirected_stderr(inputs, name):
+    run = redirected(PROGRESS[name][0], inputs)
+    assert run.returncode == 0, run.stderr
+    assert run.stderr == ""
+
+
+@pytest.mark.parametrize("name", ["campbell"])
+def test_quiet_draws_nothing_on_a_terminal(inputs, name):
+    """``--quiet`` on a terminal (``system build``'s: tests/test_system_command.py)."""
+    run = on_terminal([*PROGRESS[name][0], "--quiet"], inputs)
+    assert run.returncode == 0, run.stderr
+    assert run.stderr == ""

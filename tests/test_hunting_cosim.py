@@ -239,3 +239,41 @@ def test_hunting_description_connects_the_yaw_and_the_journals():
     assert desc.contacts["left_wheel"].side == 1.0 and desc.contacts["right_wheel"].side == -1.0
     assert desc.contacts["left_wheel"].semi_distance == pytest.approx(0.79)
     assert desc.contacts["left_wheel"].journal_span == pytest.approx(2.128 - 0.088)
+
+
+def test_run_figure_shows_the_lateral_displacement_and_the_yaw(runs, tmp_path):
+    """The figure of ``wheelset system run systems/hunting.toml``: below the forces, the
+    wheelset's lateral displacement and yaw, each the data of the run's CSV read back and
+    combined here from the journals' columns and the journal positions of the model
+    file."""
+    import tomllib
+
+    from wheelset.plots.closed_loop import time_histories_figure
+
+    desc, histories, _ = runs
+    _, history = histories[FACTORS[1]]
+    csv = system.write_csv(history, tmp_path / "hunting_libcosim.csv")
+    with open(csv) as handle:
+        header = handle.readline().strip().split(",")
+    columns = dict(zip(header, np.loadtxt(csv, delimiter=",", skiprows=1).T))
+    bearings = tomllib.loads((ROOT / "models" / "ru1sh_wheelset.toml").read_text())["bearings"]
+    left, right = (b["name"] for b in sorted(bearings, key=lambda b: b["position"]))
+    span = abs(bearings[1]["position"] - bearings[0]["position"])
+    lateral = 0.5 * (columns[f"wheelset.d_{left}_y"] + columns[f"wheelset.d_{right}_y"])
+    yaw = (columns[f"wheelset.d_{right}_x"] - columns[f"wheelset.d_{left}_x"]) / span
+
+    fig = time_histories_figure(history, None, "hunting",
+                                motion=system.wheelset_motion(desc, history))
+    panels = {ax.get_title(): ax for ax in fig.axes}
+    assert not any("contact-point displacements" in t for t in panels)
+    (lateral_ax,) = [ax for t, ax in panels.items() if t.startswith("lateral displacement")]
+    (yaw_ax,) = [ax for t, ax in panels.items() if t.startswith("yaw")]
+    assert (lateral_ax.get_ylabel(), yaw_ax.get_ylabel()) == ("mm", "mrad")
+    for ax, expected in ((lateral_ax, lateral), (yaw_ax, yaw)):
+        (line,) = ax.lines
+        np.testing.assert_array_equal(line.get_xdata(), columns["time"])
+        # the CSV's 17 digits give the run's values back; the same sum, difference and
+        # quotient, in another order of the factor 1e3
+        np.testing.assert_allclose(line.get_ydata(), 1e3 * expected, rtol=1e-12,
+                                   atol=1e-12 * np.abs(1e3 * expected).max())
+        assert np.abs(expected).max() > 0  # the hunting oscillation is in it

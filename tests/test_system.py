@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import subprocess
+import sys
 import tomllib
 import zipfile
 from pathlib import Path
@@ -73,8 +75,54 @@ def test_every_problem_reported_once(raw):
     problems = info.value.problems
     assert any(p.startswith("step:") for p in problems)
     assert any(p.startswith("stop_time:") for p in problems)
-    # a shared entry applies to both wheels: reported for each of them
-    assert sum(p.startswith("contact.lateral_damping") for p in problems) == 2
+    # a shared entry applies to both wheels: reported once, where the file writes it
+    assert [p for p in problems if "lateral_damping" in p] == [
+        "contact.lateral_damping: expected a finite non-negative number, found -5.0"]
+
+
+def test_a_bad_override_is_reported_at_its_table(raw):
+    data = copy.deepcopy(raw)
+    data["contact"]["right_wheel"]["vertical_damping"] = -1.0
+    with pytest.raises(system.SystemDescriptionError) as info:
+        parse(data)
+    assert info.value.problems == (
+        "contact.right_wheel.vertical_damping: expected a finite non-negative number, "
+        "found -1.0",)
+
+
+def test_a_bad_model_file_is_one_of_the_problems(raw, tmp_path):
+    """The model file's problems come with the description's own, in one error."""
+    model = tmp_path / "model.toml"
+    model.write_text((ROOT / "models" / "ru1sh_wheelset.toml").read_text().replace(
+        "density = 7850.0", "density = -1.0"))
+    data = copy.deepcopy(raw)
+    data.update(model=str(model), step=0.0)
+    with pytest.raises(system.SystemDescriptionError) as info:
+        parse(data)
+    model_problem, = [p for p in info.value.problems if p.startswith("model: ")]
+    assert str(model) in model_problem and "material.density" in model_problem
+    assert any(p.startswith("step: expected a positive") for p in info.value.problems)
+    # the wheels' tables are not checked against a model that did not load
+    assert not any("no such wheel" in p for p in info.value.problems)
+
+
+def test_system_command_names_a_bad_shared_entry_once(tmp_path):
+    """``wheelset system build`` on a copy of the closed loop with one bad shared contact
+    entry: one message, the file and the entry named once each, nothing built."""
+    bad = tmp_path / "bad.toml"
+    text = DESCRIPTION.read_text().replace("vertical_stiffness = 1.0e9",
+                                           "vertical_stiffness = -1.0e9")
+    bad.write_text(text.replace('model = "../models/', f'model = "{ROOT}/models/'))
+    done = subprocess.run([sys.executable, "-m", "wheelset.cli", "system", "build", str(bad),
+                           "-o", str(tmp_path / "build" / "bad.ssp")],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith(f"wheelset system build: error: {bad}: 1 problem(s)")
+    assert done.stderr.count(str(bad)) == 1
+    assert done.stderr.count("vertical_stiffness") == 1
+    assert "contact.vertical_stiffness: expected a finite non-negative number, found " \
+           "-1000000000.0" in done.stderr
+    assert not (tmp_path / "build").exists()
 
 
 def test_unreadable_description(tmp_path):
@@ -133,9 +181,6 @@ def test_ssd_is_valid_ssp(desc, tmp_path):
 def test_system_command_reports_a_bad_description(tmp_path):
     """``wheelset system run`` with a bad file: exit status 2 and one message naming the
     file and the entry, nothing built."""
-    import subprocess
-    import sys
-
     bad = tmp_path / "bad.toml"
     text = DESCRIPTION.read_text().replace("step = 1e-5", "step = -1e-5")
     text = text.replace('model = "../models/', f'model = "{ROOT}/models/')

@@ -14,11 +14,11 @@ from typing import Callable
 
 import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
-from tqdm import tqdm
 
 from .assembly import DampingSpec, Matrices, speed_terms, system_at
 from .continuation import ContinuationOptions, continue_branches
 from .eigen import EigenOptions, EigenvalueMeasures, classify, modes
+from .progress import bar
 from .threads import limited_blas
 
 
@@ -130,8 +130,8 @@ def sweep(matrices: Matrices, speeds, damping: DampingSpec, frame: str = "inerti
     values = np.zeros((len(speeds), n), complex)
     macs = np.ones((len(speeds), n))
     previous: np.ndarray | None = None
-    for i, speed in enumerate(tqdm(speeds, desc="Campbell", unit="speed", leave=False,
-                                   disable=not progress)):
+    for i, speed in enumerate(bar(speeds, desc="Campbell", unit="speed",
+                                  enabled=progress)):
         found = modes(system_at(matrices, speed, damping, frame),
                       max(options.count + options.margin, n + 1),
                       options.eigen, damping.frame)
@@ -160,11 +160,11 @@ def whole_pairs(eigenvalues: np.ndarray, count: int, rtol: float = 1e-7) -> int:
 
 def _continued(matrices, speeds, damping, frame, options, progress, first, n) -> Campbell:
     """The sweep by mode continuation from the first speed's modes."""
-    with tqdm(total=len(speeds) - 1, desc="Campbell", unit="speed", leave=False,
-              disable=not progress) as bar:
+    with bar(total=len(speeds) - 1, desc="Campbell", unit="speed",
+             enabled=progress) as shown:
         followed = continue_branches(speed_terms(matrices, damping, frame), speeds,
                                      first.eigenvalues[:n], first.shapes[:, :n],
-                                     options.continuation, progress=bar.update)
+                                     options.continuation, progress=shown.update)
     last = followed.eigenvalues[-1]
     kinds, _ = classify(last, followed.shapes, system_at(matrices, speeds[-1], damping, frame))
     return Campbell(speeds=speeds, eigenvalues=followed.eigenvalues, kinds=kinds,
@@ -298,8 +298,8 @@ def scan_stability(eigenvalues: Callable[[float], np.ndarray], speed_max: float,
         return least_damping(eigenvalues(w)) + o.growth_tolerance
 
     speeds = np.linspace(0.0, speed_max, o.grid)
-    values = [margin(w) for w in tqdm(speeds, desc="stability scan", disable=not progress,
-                                      leave=False)]
+    values = [margin(w) for w in bar(speeds, desc="stability scan", unit="speed",
+                                     enabled=progress)]
     evaluations = len(values)
     step = float(speeds[1] - speeds[0])
     finest = step
@@ -330,8 +330,10 @@ def scan_stability(eigenvalues: Callable[[float], np.ndarray], speed_max: float,
 
 def threshold_scan(matrices: Matrices, damping: DampingSpec, speed_max: float,
                    count: int = 8, eigen: EigenOptions = EigenOptions(),
-                   options: ScanOptions = ScanOptions()) -> StabilityScan | None:
-    """:func:`scan_stability` of the lowest ``count`` modes of the full model.
+                   options: ScanOptions = ScanOptions(), progress: bool = False
+                   ) -> StabilityScan | None:
+    """:func:`scan_stability` of the lowest ``count`` modes of the full model
+    (``progress``: a bar over the scan's grid).
 
     ``None`` without any damping: every ``alpha`` is then zero up to round-off and the
     threshold is undefined.
@@ -339,7 +341,8 @@ def threshold_scan(matrices: Matrices, damping: DampingSpec, speed_max: float,
     if damping.frame == "none" and not matrices.C_bearing.nnz:
         return None
     return scan_stability(
-        lambda w: elastic_eigenvalues(matrices, w, damping, count, eigen), speed_max, options)
+        lambda w: elastic_eigenvalues(matrices, w, damping, count, eigen), speed_max, options,
+        progress)
 
 
 def stability_threshold(matrices: Matrices, damping: DampingSpec, speed_max: float,

@@ -1,15 +1,15 @@
 """The ``wheelset`` command line: thin, for people and for scripts (``--json``).
 
 Every subcommand loads a model file, calls the library and prints a table or JSON.
-Errors in the model file or the request print one clear message and exit 2.
+Errors in the model file or the request print one clear message, ``wheelset COMMAND:
+error: ...``, and exit 2 (:mod:`wheelset.commandline`); progress goes to stderr when it
+is a terminal (``--quiet``: never).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
-import os
 import sys
 from pathlib import Path
 
@@ -17,8 +17,9 @@ import numpy as np
 
 from . import __version__
 from .assembly import DAMPING_CHOICES, FRAMES, assemble, damping_spec, system_at
+from .commandline import (add_command, finite_float, parse, positive_int, progress_of,
+                          reported, speed_count)
 from .eigen import EigenOptions, ModeSet, modes
-from .exceptions import EigenSolverError, FrameError, ModelError, ReductionError
 from .fileio import check_writable
 from .model import load_model
 from .hunting_cli import add_hunting_command
@@ -28,34 +29,6 @@ from .system_cli import add_system_command
 from .threads import blas_threads
 
 DEFAULT_BUILD = Path("build")
-
-
-def _finite_float(text: str) -> float:
-    """argparse type: a finite number (argparse names the option in its message)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, found {text!r}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, found {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive number, found {text!r}")
-    return value
-
-
-def _speed_count(text: str) -> int:
-    value = _positive_int(text)
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"expected at least 2 speeds, found {text!r}")
-    return value
 
 
 def _warn_above_speed_max(command: str, speed: float, model) -> None:
@@ -155,13 +128,14 @@ def cmd_campbell(args) -> int:
     matrices = assemble(model)
     damping = damping_spec(model, args.damping)
     speeds = np.linspace(0.0, model.speed_max, args.speeds)
+    progress = progress_of(args)
     result = sweep(matrices, speeds, damping, options=SweepOptions(count=args.count),
-                   progress=sys.stderr.isatty())
+                   progress=progress)
     critical = critical_speeds(result)
     # Shift-invert Arnoldi per speed of the scan: 20 times faster than the dense default
     # here, and it raises rather than return an incomplete set.
     scan = threshold_scan(matrices, damping, model.speed_max,
-                          eigen=EigenOptions(method="arnoldi"))
+                          eigen=EigenOptions(method="arnoldi"), progress=progress)
     threshold = None if scan is None else scan.threshold
     png = campbell_diagram(result, critical, threshold, out.with_suffix(".png"),
                            title=f"{model.name}: Campbell diagram (damping: {damping.frame})")
@@ -227,43 +201,41 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"wheelset {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("mesh", help="nodes, elements, disks and bearings of a model")
+    p = add_command(sub, "mesh", cmd_mesh,
+                    help="nodes, elements, disks and bearings of a model")
     p.add_argument("model")
     p.add_argument("--json", action="store_true")
-    p.set_defaults(handler=cmd_mesh)
 
-    p = sub.add_parser("modes", help="complex eigenvalues at one speed")
+    p = add_command(sub, "modes", cmd_modes, help="complex eigenvalues at one speed")
     p.add_argument("model")
-    p.add_argument("--speed", type=_finite_float, required=True, help="spin speed [rad/s]")
+    p.add_argument("--speed", type=finite_float, required=True, help="spin speed [rad/s]")
     p.add_argument("--frame", choices=FRAMES, default="inertial")
     p.add_argument("--damping", choices=DAMPING_CHOICES, default="model")
-    p.add_argument("--count", type=_positive_int, default=8)
+    p.add_argument("--count", type=positive_int, default=8)
     p.add_argument("--method", choices=("auto", "dense", "arnoldi"), default="auto")
     p.add_argument("--json", action="store_true")
-    p.set_defaults(handler=cmd_modes)
 
-    p = sub.add_parser("campbell", help="Campbell diagram, critical speeds, stability")
+    p = add_command(sub, "campbell", cmd_campbell,
+                    help="Campbell diagram, critical speeds, stability")
     p.add_argument("model")
-    p.add_argument("--speeds", type=_speed_count, default=101,
+    p.add_argument("--speeds", type=speed_count, default=101,
                    help="number of speeds 0..speed.max")
-    p.add_argument("--count", type=_positive_int, default=8, help="branches tracked")
+    p.add_argument("--count", type=positive_int, default=8, help="branches tracked")
     p.add_argument("--damping", choices=DAMPING_CHOICES, default="model")
     p.add_argument("-o", "--output", help="output path without extension "
                                           "(default build/NAME_campbell)")
-    p.set_defaults(handler=cmd_campbell)
 
-    p = sub.add_parser("shapes", help="mode-shape plots at one speed")
+    p = add_command(sub, "shapes", cmd_shapes, help="mode-shape plots at one speed")
     p.add_argument("model")
-    p.add_argument("--speed", type=_finite_float, required=True, help="spin speed [rad/s]")
-    p.add_argument("--count", type=_positive_int, default=8)
+    p.add_argument("--speed", type=finite_float, required=True, help="spin speed [rad/s]")
+    p.add_argument("--count", type=positive_int, default=8)
     p.add_argument("--damping", choices=DAMPING_CHOICES, default="model")
     p.add_argument("-o", "--output", help="PNG path (default build/NAME_shapes_W.png)")
-    p.set_defaults(handler=cmd_shapes)
 
-    p = sub.add_parser("paper", help="the paper's Tables 1 and 2 beside this model's values")
+    p = add_command(sub, "paper", cmd_paper,
+                    help="the paper's Tables 1 and 2 beside this model's values")
     p.add_argument("model", nargs="?", default=str(_default_model()))
     p.add_argument("--json", action="store_true")
-    p.set_defaults(handler=cmd_paper)
 
     add_reduce_command(sub)
     add_sweep_command(sub)
@@ -276,30 +248,23 @@ def _default_model() -> Path:
     return Path("models") / "ru1sh_wheelset.toml"
 
 
+def run_command(args: argparse.Namespace) -> int:
+    """Run the command of ``args`` (:func:`wheelset.commandline.reported`): its exit
+    status, 2 with one message for a request that cannot be met."""
+    def work() -> int:
+        with blas_threads():  # small matrices: see wheelset.threads
+            return args.handler(args)
+
+    return reported(args.prog, work)
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = parse(build_parser(), argv)
     if args.command == "system":  # runs pythonfmu FMUs: end through os._exit
         from .fmu import run_then_exit
 
-        def run() -> int:
-            with blas_threads():
-                return args.handler(args)
-
-        run_then_exit(run)
-    try:
-        with blas_threads():  # small matrices: see wheelset.threads
-            return args.handler(args)
-    except (ModelError, FrameError, ReductionError, EigenSolverError, ValueError) as exc:
-        print(f"wheelset {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:  # the reader went away (``| head``): nothing more to say
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 1
-    except OSError as exc:  # an output that cannot be written
-        where = exc.filename if exc.filename is not None else "output"
-        print(f"wheelset {args.command}: error: cannot write {where}: "
-              f"{exc.strerror or exc}", file=sys.stderr)
-        return 2
+        run_then_exit(lambda: run_command(args))
+    return run_command(args)
 
 
 if __name__ == "__main__":

@@ -179,7 +179,6 @@ def build_component(kind: str, target: str | Path, step: float = 1e-5) -> Path:
         xml = finish_model_description(xml, component, step)
         with atomic_path(target) as tmp_fmu:
             _replace_member(raw, "modelDescription.xml", xml, tmp_fmu)
-            tmp_fmu.chmod(0o644)
             problems = validate_fmu(str(tmp_fmu))
             if problems:
                 raise FmuBuildError(f"{target}: the model description does not validate:\n"

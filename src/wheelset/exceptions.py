@@ -28,3 +28,7 @@ class ReductionError(ValueError):
 
 class EigenSolverError(ArithmeticError):
     """The eigen-solver did not converge with the numerical parameters it was given."""
+
+
+class FmuBuildError(RuntimeError):
+    """An FMU could not be built, or its model description does not validate."""

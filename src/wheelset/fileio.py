@@ -1,14 +1,43 @@
 """Atomic file output: write to a temporary file beside the target, then rename.
 
 A reader never sees a half-written file, and a failure leaves the old file (or none).
+The file gets the permissions ``open()`` would give it, ``0o666`` less the process's
+umask (``tempfile.mkstemp`` would give ``0o600`` whatever the umask).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import secrets
 from pathlib import Path
+
+#: Permissions asked for a new file; the umask takes its bits away, as for ``open()``.
+NEW_FILE_MODE = 0o666
+#: Attempts at a free temporary name before giving up.
+_NAME_ATTEMPTS = 100
+
+
+def new_file_beside(target: str | Path, suffix: str = "") -> Path:
+    """Create an empty, uniquely named hidden file ``.NAME.RANDOM`` + ``suffix`` in
+    ``target``'s folder, with the permissions ``open()`` gives a new file there
+    (``0o666`` less the umask).
+
+    Raises
+    ------
+    OSError
+        When the folder does not exist or cannot be written.
+    """
+    target = Path(target)
+    for _ in range(_NAME_ATTEMPTS):
+        path = target.parent / f".{target.name}.{secrets.token_hex(4)}{suffix}"
+        try:
+            os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, NEW_FILE_MODE))
+        except FileExistsError:
+            continue
+        return path
+    raise FileExistsError(f"no free temporary name beside {target} after "
+                          f"{_NAME_ATTEMPTS} attempts")
 
 
 @contextlib.contextmanager
@@ -17,15 +46,15 @@ def atomic_path(target: str | Path, suffix: str | None = None):
     success, delete it on failure.
 
     ``suffix`` defaults to the target's own (so libraries that pick a format from the
-    file name, like matplotlib and numpy, see the right one).
+    file name, like matplotlib and numpy, see the right one).  The file has the
+    permissions of a new file (``0o666`` less the umask, :func:`new_file_beside`): write
+    into it, do not replace it.
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix or target.suffix,
-                               dir=target.parent)
-    os.close(fd)
+    tmp = new_file_beside(target, target.suffix if suffix is None else suffix)
     try:
-        yield Path(tmp)
+        yield tmp
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -45,13 +74,12 @@ def check_writable(target: str | Path) -> Path:
     target = Path(target)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+        tmp = new_file_beside(target)
     except OSError as exc:
         reason = exc.strerror or str(exc)
         if exc.filename is not None and Path(exc.filename) != target:
             reason = f"{reason}: {exc.filename}"
         raise OSError(exc.errno, reason, str(target)) from exc
-    os.close(fd)
     os.unlink(tmp)
     return target
 

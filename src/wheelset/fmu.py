@@ -39,6 +39,7 @@ from typing import Callable, NoReturn
 import numpy as np
 
 from . import statespace, stepping
+from .exceptions import FmuBuildError
 from .fileio import atomic_path
 from .model import Model
 from .reduction import ReductionOptions, reduce_model, reduced_stability_threshold
@@ -70,10 +71,6 @@ _AXES = {"x": "track x (longitudinal, direction of travel)",
 _SCHEMA_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
                  "LogCategories", "DefaultExperiment", "VendorAnnotations",
                  "ModelVariables", "ModelStructure")
-
-
-class FmuBuildError(RuntimeError):
-    """The FMU could not be built, or its model description does not validate."""
 
 
 @dataclass(frozen=True)
@@ -318,6 +315,8 @@ def in_schema_order(root: ET.Element) -> bytes:
 def run_then_exit(main: Callable[[], int], failure_code: int = 1) -> NoReturn:
     """Run ``main`` and end the process with its exit code through ``os._exit`` after
     flushing the streams; an exception prints its traceback and exits ``failure_code``.
+    ``SystemExit`` (argparse's usage error, ``sys.exit``) is no failure of the code: it
+    exits with its own status as the interpreter would, without a traceback.
 
     For every process that has run a pythonfmu FMU: its wrapper library can abort during
     interpreter shutdown (heap corruption in exit-time destructors, after the work is
@@ -325,6 +324,13 @@ def run_then_exit(main: Callable[[], int], failure_code: int = 1) -> NoReturn:
     """
     try:
         code = main()
+    except SystemExit as exc:
+        code = exc.code
+        if code is None:
+            code = 0
+        elif not isinstance(code, int):  # sys.exit("message"): printed, status 1
+            print(code, file=sys.stderr)
+            code = 1
     except BaseException:
         traceback.print_exc()
         code = failure_code
@@ -381,7 +387,6 @@ def build_fmu(reduced: ReducedModel, target: str | Path, description: str = "",
                                            options)
         with atomic_path(target) as tmp_fmu:
             _replace_member(raw, "modelDescription.xml", xml, tmp_fmu)
-            tmp_fmu.chmod(0o644)  # an ordinary file, not the temporary file's 0600
             problems = validate_fmu(str(tmp_fmu))
             if problems:
                 raise FmuBuildError(f"{target}: the model description does not validate:\n"

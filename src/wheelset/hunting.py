@@ -75,6 +75,7 @@ from .elements import DOFS_PER_NODE, PHI, PSI, U
 from .exceptions import ModelError
 from .model import Model
 from .ports import contact_kinematics
+from .progress import bar
 
 VARIANTS = ("flexible", "rigid", "reduced")
 
@@ -612,32 +613,32 @@ def speed_limit(system: HuntingSystem, options: HuntingOptions = HuntingOptions(
     return system.model.speed_max * system.geometry.rolling_radius
 
 
-def critical_speed(system: HuntingSystem, options: HuntingOptions = HuntingOptions()
-                   ) -> tuple[float | None, float]:
+def critical_speed(system: HuntingSystem, options: HuntingOptions = HuntingOptions(),
+                   progress: bool = False) -> tuple[float | None, float]:
     """The lowest travel speed in ``speed_min .. speed_max`` with a growing mode [m/s]
-    (None if none) and the scan's resolution [m/s]."""
+    (None if none) and the scan's resolution [m/s]; ``progress`` draws a bar over the
+    scan's grid (:mod:`wheelset.progress`)."""
     v0 = options.speed_min
     top = speed_limit(system, options)
     if not (v0 > 0 and top > v0):
         raise ValueError(f"speeds: expected 0 < speed_min < speed_max, found "
                          f"{v0!r} and {top!r} m/s")
     scan = scan_stability(lambda s: _moving(modes_at(system, v0 + s, options)), top - v0,
-                          options.scan)
+                          options.scan, progress)
     return (None if scan.threshold is None else v0 + scan.threshold), scan.resolution
 
 
 def analyse(system: HuntingSystem, options: HuntingOptions = HuntingOptions(),
             progress: bool = False) -> HuntingResult:
-    """Critical speed, the hunting mode there, and the root locus over speed."""
-    from tqdm import tqdm
-
-    vc, resolution = critical_speed(system, options)
+    """Critical speed, the hunting mode there, and the root locus over speed;
+    ``progress`` draws a bar over the stability scan and one over the root locus."""
+    vc, resolution = critical_speed(system, options, progress)
     top = speed_limit(system, options)
     speeds = np.linspace(options.speed_min, top, options.sweep)
     values = np.full((len(speeds), options.count), np.nan + 0j)
     damping = np.zeros(len(speeds))
-    for i, v in enumerate(tqdm(speeds, desc=f"root locus ({system.variant})",
-                               disable=not progress, leave=False)):
+    for i, v in enumerate(bar(speeds, desc=f"root locus ({system.variant})",
+                              unit="speed", enabled=progress)):
         lam = _moving(modes_at(system, v, options))
         values[i, :len(lam)] = lam
         damping[i] = least_damping(lam)

@@ -1,16 +1,16 @@
 """``wheelset hunting``: critical (hunting) speed of the flexible wheelset against the
 rigid one, with the root locus and the least damping over speed (PNG) and a CSV.
 
-Exit status 0, or 2 for a bad model file or request.
+Exit status 0, or 2 for a bad model file or request (``wheelset hunting: error: ...``).
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 from . import hunting
+from .commandline import add_command, progress_of, stages_of
 from .fileio import write_text
 from .model import load_model
 
@@ -20,8 +20,8 @@ _DEFAULT_SUSPENSION = hunting.Suspension()
 
 def add_hunting_command(subparsers) -> None:
     """Register ``hunting`` on an ``argparse`` sub-parser collection."""
-    p = subparsers.add_parser("hunting", help="hunting stability: critical speed of the "
-                                              "flexible wheelset against the rigid one")
+    p = add_command(subparsers, "hunting", run_hunting, help="hunting stability: critical "
+                    "speed of the flexible wheelset against the rigid one")
     p.add_argument("model")
     p.add_argument("--conicity", type=float, nargs="+", default=[0.05, 0.2],
                    help="equivalent conicities (default 0.05 0.2)")
@@ -42,7 +42,6 @@ def add_hunting_command(subparsers) -> None:
     p.add_argument("--sweep", type=int, default=41, help="speeds of the root locus")
     p.add_argument("-o", "--output", help="output path without extension "
                                           "(default build/NAME_hunting)")
-    p.set_defaults(handler=run_hunting)
 
 
 def _shape(mode: hunting.HuntingMode) -> str:
@@ -58,7 +57,9 @@ def run_hunting(args) -> int:
     model = load_model(args.model)
     suspension = hunting.Suspension(longitudinal_stiffness=args.kx, lateral_stiffness=args.ky)
     options = hunting.HuntingOptions(speed_max=args.speed_max, sweep=args.sweep)
-    progress = sys.stderr.isatty()
+    progress, stage = progress_of(args), stages_of(args)
+    if args.reduced is not None:
+        stage(f"reducing the model (band {args.reduced:g} Hz)")
     basis = None if args.reduced is None else hunting.reduced_basis(model, args.reduced)
     results = []
     for conicity in args.conicity:
@@ -69,6 +70,7 @@ def run_hunting(args) -> int:
             variants.append(("reduced", basis))
         row = []
         for variant, b in variants:
+            stage(f"conicity {conicity:g}, {variant} wheelset: critical speed, root locus")
             system = hunting.build_system(model, contact, suspension, variant, b)
             row.append(hunting.analyse(system, options, progress))
         results.append(tuple(row))

@@ -2,7 +2,8 @@
 model (``.npz``) and the report (markdown and plots under ``build/``).
 
 Exit status 0 when every target of the report is met, 1 when one is missed (each named
-on stderr), 2 for a request that cannot be met (bad model file, bad mode count).
+on stderr), 2 for a request that cannot be met (bad model file, bad mode count; one
+message ``wheelset reduce: error: ...``, printed by :func:`wheelset.cli.run_command`).
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from . import statespace
-from .exceptions import ModelError, ReductionError
-from .fileio import check_writable, write_text
+from .commandline import add_command, progress_of
+from .fileio import atomic_path, check_writable, write_text
 from .model import load_model
 from .reduction import ErrorReport, ReductionOptions, ReportOptions, finish, reduce_model, \
     truncation_error
@@ -23,8 +24,8 @@ from .reduction import ErrorReport, ReductionOptions, ReportOptions, finish, red
 
 def add_reduce_command(subparsers) -> None:
     """Register ``reduce`` on an ``argparse`` sub-parser collection."""
-    p = subparsers.add_parser("reduce", help="modal reduction to a speed-dependent "
-                                             "state-space model, with its truncation error")
+    p = add_command(subparsers, "reduce", run_reduce, help="modal reduction to a "
+                    "speed-dependent state-space model, with its truncation error")
     p.add_argument("model", nargs="?", default=str(Path("models") / "ru1sh_wheelset.toml"))
     band = p.add_mutually_exclusive_group()
     band.add_argument("--fmax", type=float, default=500.0,
@@ -41,30 +42,25 @@ def add_reduce_command(subparsers) -> None:
     p.add_argument("-o", "--output", help="reduced model file (default build/NAME_reduced.npz)")
     p.add_argument("--report-dir", default="build", help="folder of the report and plots")
     p.add_argument("--no-plots", action="store_true")
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
-    p.set_defaults(handler=run_reduce)
 
 
 def run_reduce(args) -> int:
-    try:
-        model = load_model(args.model)
-        out = Path(args.output or Path(args.report_dir) / f"{model.name}_reduced.npz")
-        for target in (out, Path(args.report_dir) / f"{model.name}_reduction.md"):
-            check_writable(target)  # before the work, not after it
-        options = ReductionOptions(
-            fmax=None if args.modes is not None else args.fmax, modes=args.modes,
-            static_correction=not args.no_static_correction,
-            augmentation=not args.no_augmentation, supports=args.supports)
-        reduction = reduce_model(model, options)
-        report = truncation_error(reduction, ReportOptions(speeds=args.speeds),
-                                  progress=not args.quiet)
-    except (ModelError, ReductionError) as exc:
-        print(f"wheelset reduce: {exc}", file=sys.stderr)
-        return 2
+    model = load_model(args.model)
+    out = Path(args.output or Path(args.report_dir) / f"{model.name}_reduced.npz")
+    for target in (out, Path(args.report_dir) / f"{model.name}_reduction.md"):
+        check_writable(target)  # before the work, not after it
+    options = ReductionOptions(
+        fmax=None if args.modes is not None else args.fmax, modes=args.modes,
+        static_correction=not args.no_static_correction,
+        augmentation=not args.no_augmentation, supports=args.supports)
+    reduction = reduce_model(model, options)
+    report = truncation_error(reduction, ReportOptions(speeds=args.speeds),
+                              progress=progress_of(args))
     reduced = finish(reduction, report)
     name = reduced.metadata["model_name"]  # with the variant
     out = Path(args.output or Path(args.report_dir) / f"{name}_reduced.npz")
-    statespace.save(reduced, out)
+    with atomic_path(out) as tmp:
+        statespace.save(reduced, tmp)
     folder = Path(args.report_dir)
     figures = []
     if not args.no_plots:

@@ -18,11 +18,8 @@ annotations``: string annotations make :func:`dataclasses.dataclass` look the mo
 in ``sys.modules``, which fails for a module executed by path before it is registered.
 """
 
-import contextlib
 import json
 import math
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -337,9 +334,11 @@ def _problems(model: ReducedModel) -> list[str]:
 # --------------------------------------------------------------------------- file format
 
 def save(model: ReducedModel, path: str | Path) -> Path:
-    """Write ``model`` to one ``.npz`` file, atomically (temporary file, then rename).
+    """Write ``model`` to the ``.npz`` file ``path``.
 
-    Returns the path written.
+    Returns the path written.  The write is not atomic: a command writes through
+    :func:`wheelset.fileio.atomic_path` (this module, shipped alone in the FMU, imports
+    nothing of the package).
     """
     path = Path(path)
     arrays = {name: getattr(model, name) for name in _MATRIX_FIELDS}
@@ -349,15 +348,8 @@ def save(model: ReducedModel, path: str | Path) -> Path:
                   report_speeds=model.report_speeds, full_eigenvalues=model.full_eigenvalues,
                   metadata=np.array(json.dumps(model.metadata, sort_keys=True)))
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            np.savez(handle, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    with open(path, "wb") as handle:
+        np.savez(handle, **arrays)
     return path
 
 

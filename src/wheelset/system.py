@@ -5,7 +5,10 @@ speed, the communication step, and the contact and suspension parameters.
 :func:`build_ssp` builds the free wheelset FMU, one wheel-rail contact FMU and one
 primary-suspension FMU type (:mod:`wheelset.components`), and writes an SSP 1.0 package
 (``.ssp``: ``SystemStructure.ssd`` and the FMUs under ``resources/``) with one component
-instance per wheel and per journal, their connections and their parameter bindings.
+instance per wheel and per journal, their connections and their parameter bindings.  The
+FMUs a package is built from live in its own folder (:func:`fmu_folder`,
+``build/closed_loop/`` for ``build/closed_loop.ssp``): a system's FMUs, built for its
+step, never replace those of another system or of ``build_fmu.py``.
 
 Causality (who computes what):
 
@@ -42,8 +45,10 @@ import numpy as np
 from . import coupled, track
 from .fileio import atomic_path
 from .fmu import BACKENDS as fmu_backends
+from .exceptions import ModelError
 from .model import Model, load_model
 from .ports import TRACK_AXES
+from .progress import bar
 
 WHEELSET = "wheelset"
 SSD = "SystemStructure.ssd"
@@ -171,7 +176,10 @@ def parse_description(data: dict, *, source: str = "<memory>",
         problems.append(f"name: expected an identifier of letters, digits and _, found {name!r}")
     model = None
     if isinstance(data.get("model"), str):
-        model = load_model(base / data["model"])
+        try:
+            model = load_model(base / data["model"])
+        except ModelError as exc:  # its own problems, each with its location
+            problems.append(f"model: {exc}")
     elif "model" in data:
         problems.append(f"model: expected the path of a model file, found {data['model']!r}")
     wheels = {d.name: d for d in model.disks if d.is_wheel} if model else {}
@@ -188,13 +196,13 @@ def parse_description(data: dict, *, source: str = "<memory>",
                             f"journals, the model has {len(wheels)} and {len(bearings)}")
         else:
             geometry = rolling_geometry(model)
-    contacts = _tables(data.get("contact", {}), "contact", list(wheels),
+    contacts = _tables(data.get("contact", {}), "contact", list(wheels) if model else None,
                        CONTACT_MODELS[contact_model][1], problems)
     if contact_model == "rolling" and math.isfinite(omega) and not omega < 0:
         problems.append(f"omega: the rolling contact needs forward travel, omega < 0 "
                         f"(V = -omega*r0), found {omega!r}")
-    suspensions = _tables(data.get("suspension", {}), "suspension", bearings,
-                          _SUSPENSION_KEYS, problems)
+    suspensions = _tables(data.get("suspension", {}), "suspension",
+                          bearings if model else None, _SUSPENSION_KEYS, problems)
     if problems:
         listing = "\n".join(f"  - {p}" for p in problems)
         raise SystemDescriptionError(f"{source}: {len(problems)} problem(s) in the system "
@@ -254,37 +262,45 @@ def rolling_geometry(model: Model) -> dict[str, RollingGeometry]:
     return out
 
 
-def _tables(table, where: str, names: list, keys: set, problems: list) -> dict:
-    """Shared entries of ``[where]`` merged with each ``[where.NAME]``: ``{name: {...}}``."""
+def _tables(table, where: str, names: list | None, keys: set, problems: list) -> dict:
+    """Shared entries of ``[where]`` merged with each ``[where.NAME]``: ``{name: {...}}``.
+
+    Each entry is checked once, where the file writes it (``where.key`` for a shared
+    one, ``where.NAME.key`` for an override), whatever the number of wheels or journals
+    it applies to.  ``names`` None: the model is unknown (its own problem), the tables'
+    names are not checked.
+    """
     if not isinstance(table, dict):
         problems.append(f"{where}: expected a table, found {table!r}")
         return {}
-    shared = {}
+    kind = "wheel" if where == "contact" else "bearing"
+    shared = {key: value for key, value in table.items() if not isinstance(value, dict)}
+    _check_entries(shared, where, keys, problems)
     for key, value in table.items():
         if isinstance(value, dict):
-            if key not in names:
-                problems.append(f"{where}.{key}: no such {'wheel' if where == 'contact' else 'bearing'} "
-                                f"in the model; expected one of {', '.join(names)}")
-            continue
-        shared[key] = value
-    out = {}
-    for name in names:
-        merged = {**shared, **table.get(name, {})}
-        for key, value in merged.items():
-            path = f"{where}.{name}.{key}" if key in table.get(name, {}) else f"{where}.{key}"
-            if key not in keys:
-                problems.append(f"{path}: unknown entry; expected one of {', '.join(sorted(keys))}")
-            elif key in _INTEGER_KEYS:
-                if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                    problems.append(f"{path}: expected a non-negative integer, found {value!r}")
-            elif (isinstance(value, bool) or not isinstance(value, (int, float))
-                  or not math.isfinite(value)
-                  or (value < 0 and not key.startswith(("harmonic_", "pulse_")))):
-                problems.append(f"{path}: expected a finite "
-                                f"{'' if key.startswith(('harmonic_', 'pulse_')) else 'non-negative '}"
-                                f"number, found {value!r}")
-        out[name] = merged
-    return out
+            if names is not None and key not in names:
+                problems.append(f"{where}.{key}: no such {kind} in the model; expected one "
+                                f"of {', '.join(names)}")
+            _check_entries(value, f"{where}.{key}", keys, problems)
+    own = {name: table.get(name) if isinstance(table.get(name), dict) else {}
+           for name in names or ()}
+    return {name: {**shared, **own[name]} for name in own}
+
+
+def _check_entries(entries: dict, where: str, keys: set, problems: list) -> None:
+    """Append a problem for each entry of ``[where]`` that is unknown or out of range."""
+    for key, value in entries.items():
+        path = f"{where}.{key}"
+        signed = key.startswith(("harmonic_", "pulse_"))  # amplitudes of either sign
+        if key not in keys:
+            problems.append(f"{path}: unknown entry; expected one of {', '.join(sorted(keys))}")
+        elif key in _INTEGER_KEYS:
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                problems.append(f"{path}: expected a non-negative integer, found {value!r}")
+        elif (isinstance(value, bool) or not isinstance(value, (int, float))
+              or not math.isfinite(value) or (value < 0 and not signed)):
+            problems.append(f"{path}: expected a finite {'' if signed else 'non-negative '}"
+                            f"number, found {value!r}")
 
 
 # --------------------------------------------------------------------------- structure
@@ -399,6 +415,18 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+def fmu_folder(package: str | Path) -> Path:
+    """The folder of the FMUs a package is built from: the package's path without its
+    suffix (``build/closed_loop.ssp`` -> ``build/closed_loop``).
+
+    Examples
+    --------
+    >>> fmu_folder("build/closed_loop.ssp").as_posix()
+    'build/closed_loop'
+    """
+    return Path(package).with_suffix("")
+
+
 def build_ssp(desc: SystemDescription, target: str | Path, wheelset_fmu: str | Path,
               component_dir: str | Path | None = None) -> Path:
     """Write the SSP package of ``desc`` at ``target`` (atomically).
@@ -411,12 +439,13 @@ def build_ssp(desc: SystemDescription, target: str | Path, wheelset_fmu: str | P
     wheelset_fmu : str or Path
         The free wheelset FMU of ``desc.model``.
     component_dir : str or Path, optional
-        Where the contact and suspension FMUs are built (default: beside ``target``).
+        Where the contact and suspension FMUs are built (default: the package's own
+        folder, :func:`fmu_folder`).
     """
     from .components import build_component
 
     target = Path(target)
-    component_dir = Path(component_dir) if component_dir else target.parent
+    component_dir = Path(component_dir) if component_dir else fmu_folder(target)
     contact_kind = CONTACT_MODELS[desc.contact_model][0]
     fmus = {"contact": component_dir / ("wheel_rail_contact.fmu" if contact_kind == "contact"
                                         else "rolling_contact.fmu"),
@@ -526,9 +555,9 @@ def extracted(ssp: str | Path, into: str | Path) -> Path:
 
 
 def run_libcosim(ssp: str | Path, desc: SystemDescription, step: float | None = None,
-                 stop_time: float | None = None) -> History:
+                 stop_time: float | None = None, progress: bool = False) -> History:
     """Run the package with libcosim's fixed-step algorithm; the recorded outputs
-    (:func:`recorded_outputs`) after every step.
+    (:func:`recorded_outputs`) after every step (``progress``: a bar over the steps).
 
     The parameters are ``desc``'s (set as initial values over the package's own
     bindings), so one package runs any speed, rail or test pulse of its loop.
@@ -573,7 +602,8 @@ def run_libcosim(ssp: str | Path, desc: SystemDescription, step: float | None = 
             rows.append(np.concatenate([observer.last_real_values(index[e], refs[e])
                                         for e in recorded]))
 
-        for _ in range(steps):
+        for _ in bar(range(steps), desc="libcosim", unit="step", enabled=progress,
+                     mininterval=0.5):
             if not execution.step(1):
                 raise RuntimeError(f"libcosim step failed at step {len(rows)}")
             sample()
@@ -617,6 +647,38 @@ def write_csv(history: History, target: str | Path) -> Path:
     return Path(target)
 
 
+#: Columns of :func:`wheelset_motion`.
+LATERAL, YAW = f"{WHEELSET}.lateral", f"{WHEELSET}.yaw"
+
+
+def wheelset_motion(desc: SystemDescription, history: History) -> History:
+    """The wheelset's lateral displacement and yaw in a run of the rolling contact, from
+    the journals' outputs the rolling contact reads: hunting is their oscillation.
+
+    Returns
+    -------
+    History
+        ``wheelset.lateral``: the mean of the journals' ``d_y`` [m], the axle
+        centreline midway between them; ``wheelset.yaw``: ``(d_right_x - d_left_x) /
+        journal_span`` [rad], the rolling contact's yaw (about the track's z axis, up).
+
+    Raises
+    ------
+    ValueError
+        For a description without the rolling contact's geometry (two wheels, two
+        journals).
+    """
+    if desc.contact_model != "rolling":
+        raise ValueError(f"{desc.source}: contact_model {desc.contact_model!r}: the "
+                         "wheelset's yaw is read as the rolling contact reads it")
+    g = next(iter(rolling_geometry(desc.model).values()))
+    left, right = g.left_journal, g.right_journal
+    lateral = 0.5 * (history[f"{WHEELSET}.d_{left}_y"] + history[f"{WHEELSET}.d_{right}_y"])
+    yaw = (history[f"{WHEELSET}.d_{right}_x"] - history[f"{WHEELSET}.d_{left}_x"]) \
+        / g.parameters["journal_span"]
+    return History(history.time, (LATERAL, YAW), np.column_stack([lateral, yaw]))
+
+
 def monolithic_history(desc: SystemDescription, times: np.ndarray) -> History:
     """The monolithic finite-element reference at ``times`` with the same column names
     as a run (:func:`recorded_outputs`)."""
@@ -640,6 +702,6 @@ def monolithic_history(desc: SystemDescription, times: np.ndarray) -> History:
 
 
 __all__ = ["History", "SystemDescription", "SystemDescriptionError", "build_ssp",
-           "connections", "load_description", "monolithic_history", "parse_description",
-           "run_fmpy", "run_libcosim", "ssd_xml", "write_csv"]
+           "connections", "fmu_folder", "load_description", "monolithic_history", "parse_description",
+           "run_fmpy", "run_libcosim", "ssd_xml", "wheelset_motion", "write_csv"]
 

@@ -3,14 +3,17 @@ run it.
 
 ``wheelset system build DESCRIPTION [--backend native|pythonfmu]`` writes
 ``build/NAME.ssp`` (the free wheelset FMU of that backend, the contact and suspension
-FMUs, ``SystemStructure.ssd``).  ``wheelset system run
+FMUs, ``SystemStructure.ssd``) from the FMUs it builds in the package's own folder
+``build/NAME/`` (:func:`wheelset.system.fmu_folder`).  ``wheelset system run
 DESCRIPTION`` builds it when missing or older than its inputs, runs it with libcosim (or
 fmpy's SSP simulation), writes the time histories (``build/NAME_MASTER.csv``), the
 monolithic reference on the same times (``build/NAME_reference.csv``) and a figure of
-contact forces, journal forces and wheel displacements (``build/NAME_MASTER.png``).
+the run (``build/NAME_MASTER.png``, :func:`wheelset.plots.closed_loop.time_histories`).
 
-Exit status 0 on success, 2 for a bad description or model file.  The process ends
-through :func:`wheelset.fmu.run_then_exit` (pythonfmu FMUs ran in it).
+Exit status 0 on success, 2 for a bad description or model file or a missing libcosimpy
+(the cosim extra; ``--master fmpy`` needs none), in one message ``wheelset system ACTION:
+error: ...``.  The process ends through :func:`wheelset.fmu.run_then_exit` (pythonfmu
+FMUs ran in it).
 """
 
 from __future__ import annotations
@@ -21,7 +24,9 @@ import time
 from pathlib import Path
 
 from . import system
-from .exceptions import ModelError
+from .commandline import (add_command, error, missing_extra, positive_float, progress_of,
+                          stages_of)
+from .progress import Stages
 
 MASTERS = ("libcosim", "fmpy")
 
@@ -32,39 +37,43 @@ def add_system_command(subparsers) -> None:
                                              "contacts, primary suspension (SSP)")
     sub = p.add_subparsers(dest="action", required=True)
     default = str(Path("systems") / "closed_loop.toml")
-    b = sub.add_parser("build", help="build the SSP package")
+    b = add_command(sub, "build", run_build, help="build the SSP package")
     b.add_argument("description", nargs="?", default=default)
     b.add_argument("--backend", choices=system.BACKENDS, default="native",
                    help="wheelset FMU backend (default native, as build_fmu.py)")
-    b.add_argument("-o", "--output", help="the .ssp (default build/NAME.ssp)")
-    b.set_defaults(handler=run_build)
-    r = sub.add_parser("run", help="build if needed, run, write CSV and plots")
+    b.add_argument("-o", "--output", help="the .ssp (default build/NAME.ssp; its FMUs in "
+                                          "build/NAME/)")
+    r = add_command(sub, "run", run_run, help="build if needed, run, write CSV and plots")
     r.add_argument("description", nargs="?", default=default)
-    r.add_argument("--master", choices=MASTERS, default="libcosim")
-    r.add_argument("--step", type=float, help="communication step [s] (default: the file's)")
-    r.add_argument("--stop-time", type=float, help="[s] (default: the file's)")
+    r.add_argument("--master", choices=MASTERS, default="libcosim",
+                   help="libcosim (the cosim extra, default) or fmpy")
+    r.add_argument("--step", type=positive_float,
+                   help="communication step [s] (default: the file's)")
+    r.add_argument("--stop-time", type=positive_float, help="[s] (default: the file's)")
     r.add_argument("--no-reference", action="store_true",
                    help="skip the monolithic reference")
     r.add_argument("--build-dir", default="build")
     r.add_argument("--backend", choices=system.BACKENDS, default="native",
                    help="wheelset FMU backend when the package is built (default native)")
-    r.set_defaults(handler=run_run)
-    st = sub.add_parser("study", help="largest stable step and convergence with the step "
-                                      "against the monolithic loop")
+    st = add_command(sub, "study", run_study, help="largest stable step and convergence "
+                                                   "with the step against the monolithic loop")
     st.add_argument("description", nargs="?", default=default)
-    st.add_argument("--steps", type=float, nargs="+",
+    st.add_argument("--steps", type=positive_float, nargs="+",
                     default=[4e-5, 2e-5, 1e-5, 5e-6, 2.5e-6], help="steps [s]")
-    st.add_argument("--time", type=float, default=0.02, help="simulated time [s]")
+    st.add_argument("--time", type=positive_float, default=0.02, help="simulated time [s]")
     st.add_argument("--build-dir", default="build")
-    st.set_defaults(handler=run_study)
 
 
-def _package(desc: system.SystemDescription, target: Path, build_dir: Path,
-             backend: str) -> Path:
-    """Build the free wheelset FMU and the package."""
-    fmu = system.build_wheelset_fmu(desc.model, build_dir / f"{desc.model.name}_free.fmu",
+def _package(desc: system.SystemDescription, target: Path, backend: str,
+             stage: Stages) -> Path:
+    """Build the free wheelset FMU and the components in the package's folder, then the
+    package."""
+    folder = system.fmu_folder(target)
+    stage(f"building the free wheelset FMU ({backend} backend) in {folder}")
+    fmu = system.build_wheelset_fmu(desc.model, folder / f"{desc.model.name}_free.fmu",
                                     backend, step=desc.step)
-    return system.build_ssp(desc, target, fmu, build_dir)
+    stage("building the contact and suspension FMUs and the package")
+    return system.build_ssp(desc, target, fmu, folder)
 
 
 def _stale(target: Path, desc: system.SystemDescription) -> bool:
@@ -75,33 +84,33 @@ def _stale(target: Path, desc: system.SystemDescription) -> bool:
 
 
 def run_build(args) -> int:
-    try:
-        desc = system.load_description(args.description)
-    except (system.SystemDescriptionError, ModelError) as exc:
-        print(f"wheelset system build: {exc}", file=sys.stderr)
-        return 2
+    desc = system.load_description(args.description)
     target = Path(args.output or Path("build") / f"{desc.name}.ssp")
-    print(_package(desc, target, target.parent, args.backend))
+    print(_package(desc, target, args.backend, stages_of(args)))
     return 0
 
 
 def run_run(args) -> int:
     from .plots.closed_loop import time_histories
 
-    try:
-        desc = system.load_description(args.description)
-        desc = dataclasses.replace(desc, step=args.step or desc.step,
-                                   stop_time=args.stop_time or desc.stop_time)
-    except (system.SystemDescriptionError, ModelError) as exc:
-        print(f"wheelset system run: {exc}", file=sys.stderr)
-        return 2
+    if args.master == "libcosim":  # before any work: the run would end in an ImportError
+        refused = missing_extra(args.prog, "cosim", ["libcosimpy"])
+        if refused is not None:
+            return refused
+    desc = system.load_description(args.description)
+    desc = dataclasses.replace(desc, step=args.step or desc.step,
+                               stop_time=args.stop_time or desc.stop_time)
+    stage = stages_of(args)
     build = Path(args.build_dir)
     ssp = build / f"{desc.name}.ssp"
     if _stale(ssp, desc):
-        _package(desc, ssp, build, args.backend)
-    run = system.run_libcosim if args.master == "libcosim" else system.run_fmpy
+        _package(desc, ssp, args.backend, stage)
     start = time.perf_counter()
-    history = run(ssp, desc)
+    if args.master == "libcosim":
+        history = system.run_libcosim(ssp, desc, progress=progress_of(args))
+    else:
+        stage(f"running with fmpy ({round(desc.stop_time / desc.step)} steps)")
+        history = system.run_fmpy(ssp, desc)
     wall = time.perf_counter() - start
     csv = system.write_csv(history, build / f"{desc.name}_{args.master}.csv")
     print(f"{args.master}: {len(history.time)} steps of {desc.step:g} s in {wall:.1f} s "
@@ -111,12 +120,15 @@ def run_run(args) -> int:
         print("no monolithic time history for the rolling contact (its reference is "
               "the eigenvalues of `wheelset hunting`)")
     elif not args.no_reference:
+        stage("computing the monolithic reference")
         reference = system.monolithic_history(desc, history.time)
         print(f"monolithic reference -> "
               f"{system.write_csv(reference, build / f'{desc.name}_reference.csv')}")
     figure = time_histories(history, reference, build / f"{desc.name}_{args.master}.png",
                             title=f"{desc.name}: omega = {desc.omega:g} rad/s, step "
-                                  f"{desc.step:g} s ({args.master})")
+                                  f"{desc.step:g} s ({args.master})",
+                            motion=system.wheelset_motion(desc, history)
+                            if desc.contact_model == "rolling" else None)
     print(f"figure -> {figure}")
     return 0
 
@@ -135,24 +147,22 @@ def run_study(args) -> int:
     from . import coupled, coupling_study
     from .plots.closed_loop import convergence
 
-    try:
-        desc = system.load_description(args.description)
-    except (system.SystemDescriptionError, ModelError) as exc:
-        print(f"wheelset system study: {exc}", file=sys.stderr)
-        return 2
+    desc = system.load_description(args.description)
     if desc.contact_model != "spring":
-        print(f"wheelset system study: {desc.source}: contact_model "
-              f"{desc.contact_model!r}: the step study is of spring contacts; the rolling "
-              "contact's reference is `wheelset hunting`", file=sys.stderr)
-        return 2
+        return error(args.prog, f"{desc.source}: contact_model {desc.contact_model!r}: the "
+                                "step study is of spring contacts; the rolling contact's "
+                                "reference is `wheelset hunting`")
     build = Path(args.build_dir)
     from .fmu import reduce_for_fmu
     from .reduction import ReductionOptions
 
+    stage = stages_of(args)
+    stage("reducing the model (free supports)")
     reduced = reduce_for_fmu(desc.model, ReductionOptions(supports="free"))
     print(f"{desc.name}: largest stable communication step (bisection of the step "
           "matrix's spectral radius)")
     for omega in sorted({0.0, desc.omega, -desc.model.speed_max}, key=abs):
+        stage(f"bisection of the step at omega = {omega:g} rad/s")
         study = coupling_study.stability_study(coupled.reduced_wheelset(reduced, omega),
                                                dataclasses.replace(desc.loop, omega=omega))
         point, axis = study.limiting
@@ -164,6 +174,7 @@ def run_study(args) -> int:
     wheelset = coupled.reduced_wheelset(reduced, desc.omega)
     rows, worst = [], []
     for h in args.steps:
+        stage(f"co-simulation and monolithic loop at step {h:g} s")
         d = dataclasses.replace(desc, step=h, stop_time=args.time)
         run = coupling_study.implied_history(wheelset, d)
         reference = system.monolithic_history(d, run.time)
@@ -186,15 +197,11 @@ def run_study(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
+    """``wheelset system ...`` (ends the process, :func:`wheelset.cli.main`)."""
+    from .cli import main as wheelset
 
-    parser = argparse.ArgumentParser(prog="python -m wheelset.system_cli")
-    add_system_command(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["system"] + list(sys.argv[1:] if argv is None else argv))
-    return args.handler(args)
+    return wheelset(["system", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":
-    from .fmu import run_then_exit
-
-    run_then_exit(main)
+    main()

@@ -417,7 +417,6 @@ def build_native_fmu(reduced: ReducedModel, target: str | Path, description: str
                     z.write(path, f"sources/{path.name}")
                 for folder, path in binaries.items():
                     z.write(path, f"binaries/{folder}/{path.name}")
-            tmp_fmu.chmod(0o644)
             problems = validate_fmu(str(tmp_fmu))
             if problems:
                 raise FmuBuildError(f"{target}: the model description does not validate:\n"

@@ -34,25 +34,42 @@ def _panel(ax, history, reference, names, scale, unit, title):
     ax.legend(fontsize=7, ncol=2, loc="upper right")
 
 
-def time_histories(history, reference, path: str | Path, title: str = "") -> Path:
-    """Contact forces, journal forces and wheel displacements of a run (solid) and of
-    the monolithic reference (dashed, when given), one panel each."""
+def time_histories_figure(history, reference=None, title: str = "", motion=None):
+    """The figure of :func:`time_histories`, not saved: contact forces, journal forces,
+    and either the wheel contact points' displacements or, given ``motion``
+    (:func:`wheelset.system.wheelset_motion`, the rolling contact), the wheelset's
+    lateral displacement [mm] and yaw [mrad], one panel each.  Returns the figure."""
     contact = [n for n in history.names if n.startswith("contact_") and ".F_" in n]
     journal = [n for n in history.names if n.startswith("suspension_") and ".F_" in n]
-    wheel = [n for n in history.names if n.startswith("wheelset.d_") and "_wheel_" in n]
-    panels = [(contact, 1e-3, "kN", "contact forces on the wheels"),
-              (journal, 1e-3, "kN", "forces on the axle from the axle boxes"),
-              (wheel, 1e6, "um", "wheel contact-point displacements")]
-    panels = [p for p in panels if p[0]]
+    panels = [(history, contact, 1e-3, "kN", "contact forces on the wheels"),
+              (history, journal, 1e-3, "kN", "forces on the axle from the axle boxes")]
+    if motion is None:
+        wheel = [n for n in history.names if n.startswith("wheelset.d_") and "_wheel_" in n]
+        panels.append((history, wheel, 1e6, "um", "wheel contact-point displacements"))
+    else:
+        lateral, yaw = motion.names
+        panels += [(motion, [lateral], 1e3, "mm", "lateral displacement of the wheelset "
+                                                  "(mean of the journals)"),
+                   (motion, [yaw], 1e3, "mrad", "yaw of the wheelset (journals' "
+                                                "longitudinal displacements / span)")]
+    panels = [p for p in panels if p[1]]
     fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.8 * len(panels)), sharex=True,
                              squeeze=False)
-    for ax, (names, scale, unit, label) in zip(axes[:, 0], panels):
-        _panel(ax, history, reference, names, scale, unit, label)
+    for ax, (run, names, scale, unit, label) in zip(axes[:, 0], panels):
+        _panel(ax, run, reference if run is history else None, names, scale, unit, label)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title + ("  (dashed: monolithic reference)" if reference is not None
                           else ""), fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
+
+
+def time_histories(history, reference, path: str | Path, title: str = "",
+                   motion=None) -> Path:
+    """Contact forces, journal forces and wheel displacements (or, given ``motion``, the
+    wheelset's lateral displacement and yaw) of a run (solid) and of the monolithic
+    reference (dashed, when given), one panel each (:func:`time_histories_figure`)."""
+    return _save(time_histories_figure(history, reference, title, motion), path)
 
 
 def convergence(steps, errors, order: float, path: str | Path) -> Path:

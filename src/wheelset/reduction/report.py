@@ -8,12 +8,12 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from tqdm import tqdm
 
 from ..eigen import EigenOptions, match_eigenvalues, modes
 from ..assembly import damping_spec, system_at
 from ..campbell import ScanOptions
 from ..exceptions import ReductionError
+from ..progress import bar
 from ..statespace import ReducedModel
 from ..threads import limited_blas
 from .basis import ReductionOptions
@@ -225,7 +225,7 @@ def truncation_error(reduction: Reduction, options: ReportOptions = ReportOption
     # With free supports the rigid-body mobility is infinite at rest: start above it.
     lowest = band / (2 * options.frequencies) if basis.n_carried else 0.0
     rows, eig_rows, grids, h_full, h_red, errors, zero = [], [], [], [], [], [], []
-    for speed in tqdm(speeds, desc="report speeds", disable=not progress):
+    for speed in bar(speeds, desc="report speeds", unit="speed", enabled=progress):
         m = modes(system_at(reduction.matrices, speed, spec), count, options.eigen)
         compared = compare_modes(m.eigenvalues, m.kinds, reduced.elastic_eigenvalues(speed),
                                  speed, band, options.decay_floor)

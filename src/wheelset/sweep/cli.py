@@ -3,12 +3,11 @@
 Exit status 0 when every variant is stored (failed variants are results too, with their
 error), 1 when some are missing (tasks lost with their workers: run again), 2 for an
 invalid study file or an output folder of another study, 130 when interrupted (run the
-same command again to compute the rest).
+same command again to compute the rest).  Errors read ``wheelset sweep: error: ...``.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import sys
 from concurrent.futures import CancelledError
@@ -16,16 +15,18 @@ from pathlib import Path
 
 import numpy as np
 
+from ..commandline import add_command, error, missing_extra, progress_of
 from ..fileio import write_text
 from .evaluate import speed_label
 from .run import RunOptions, cluster_client, run_sweep
-from .spec import StudyError, load_study
+from .spec import load_study
 from .summary import markdown, sensitivities
 
 
 def add_sweep_command(subparsers) -> None:
     """Register ``sweep`` on an ``argparse`` sub-parser collection."""
-    p = subparsers.add_parser("sweep", help="design study over wheelset variants (dask)")
+    p = add_command(subparsers, "sweep", run_sweep_command,
+                    help="design study over wheelset variants (dask)")
     p.add_argument("study", help="study file (TOML)")
     p.add_argument("--scheduler", help="address of a running dask scheduler "
                                        "(tcp://HOST:PORT); default: a local cluster")
@@ -36,29 +37,18 @@ def add_sweep_command(subparsers) -> None:
     p.add_argument("--format", choices=("parquet", "csv"), default="parquet")
     p.add_argument("--chunk", type=int, default=16, help="rows a result chunk holds")
     p.add_argument("--no-plots", action="store_true")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(handler=run_sweep_command)
 
 
 def run_sweep_command(args) -> int:
-    try:
-        study = load_study(args.study)
-    except StudyError as exc:
-        print(f"wheelset sweep: {exc}", file=sys.stderr)
-        return 2
+    study = load_study(args.study)
     if args.workers < 0 or args.chunk < 1:
-        print("wheelset sweep: --workers expects 0 or more, --chunk 1 or more",
-              file=sys.stderr)
-        return 2
-    missing = [name for name, needed in (("pyarrow", True),
-                                         ("distributed", args.workers or args.scheduler))
-               if needed and importlib.util.find_spec(name) is None]
-    if missing:
-        print(f"wheelset sweep: needs {' and '.join(missing)}, of the sweep extra: "
-              "python3 -m pip install 'wheelset[sweep]'", file=sys.stderr)
-        return 2
+        return error(args.prog, "--workers expects 0 or more, --chunk 1 or more")
+    needed = ["pyarrow"] + (["distributed"] if args.workers or args.scheduler else [])
+    refused = missing_extra(args.prog, "sweep", needed)
+    if refused is not None:
+        return refused
     folder = Path(args.output) if args.output else Path("build") / study.name
-    options = RunOptions(fmt=args.format, chunk_rows=args.chunk, progress=not args.quiet)
+    options = RunOptions(fmt=args.format, chunk_rows=args.chunk, progress=progress_of(args))
     if args.scheduler:
         where = f"on the cluster at {args.scheduler}"
     elif args.workers:
@@ -72,22 +62,18 @@ def run_sweep_command(args) -> int:
         else:
             with cluster_client(args.scheduler, args.workers) as client:
                 outcome = run_sweep(study, folder, client, options)
-    except StudyError as exc:
-        print(f"wheelset sweep: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
-        print(f"\nwheelset sweep: interrupted; the results so far are in {folder}: run the "
+        print(f"\n{args.prog}: interrupted; the results so far are in {folder}: run the "
               "same command again to compute the rest", file=sys.stderr)
         return 130
     except (OSError, TimeoutError, CancelledError) as exc:  # the scheduler went away
-        print(f"wheelset sweep: lost the cluster ({type(exc).__name__}: {exc}); the results "
-              f"so far are in {folder}: run again to compute the rest", file=sys.stderr)
-        return 1
+        return error(args.prog, f"lost the cluster ({type(exc).__name__}: {exc}); the "
+                                f"results so far are in {folder}: run again to compute the "
+                                "rest", status=1)
     print(summary(study, outcome, folder, plots=not args.no_plots))
     if outcome.missing:
-        print(f"wheelset sweep: {outcome.missing} variants missing (tasks lost with their "
-              "workers); run again to compute them", file=sys.stderr)
-        return 1
+        return error(args.prog, f"{outcome.missing} variants missing (tasks lost with "
+                                "their workers); run again to compute them", status=1)
     return 0
 
 

@@ -25,8 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from tqdm import tqdm
-
+from ..progress import bar
 from .evaluate import assemble_data, run_variant
 from .spec import Study
 from .store import ResultStore, row
@@ -45,13 +44,14 @@ class RunOptions:
     flush_seconds : float
         Longest time a computed row waits in memory [s].
     progress : bool
-        Show a progress bar.
+        Draw a progress bar on stderr (:mod:`wheelset.progress`; the command draws it
+        when stderr is a terminal).
     """
 
     fmt: str = "parquet"
     chunk_rows: int = 16
     flush_seconds: float = 10.0
-    progress: bool = True
+    progress: bool = False
 
 
 @dataclass(frozen=True)
@@ -111,15 +111,15 @@ def run_sweep(study: Study, folder: str | Path, client=None,
     for v in pending:
         counts[v.structure] = counts.get(v.structure, 0) + 1
     shared = {s for s, n in counts.items() if n > 1}
-    bar = tqdm(total=len(variants), initial=len(variants) - len(pending), desc="sweep",
-               unit="variant", disable=not options.progress, smoothing=0.1)
+    shown = bar(total=len(variants), initial=len(variants) - len(pending), desc="sweep",
+                unit="variant", enabled=options.progress, smoothing=0.1)
     computed, lost = 0, []
 
     def store_one(variant, record):
         nonlocal computed
         store.add(row(variant, record, study))
         computed += 1
-        bar.update()
+        shown.update()
         if on_result is not None:
             on_result(computed)
 
@@ -134,7 +134,7 @@ def run_sweep(study: Study, folder: str | Path, client=None,
         else:
             lost = _run_distributed(client, study, pending, shared, store_one)
     finally:
-        bar.close()
+        shown.close()
         store.flush()
         table, path = store.merge(variants)
     return SweepOutcome(table=table, path=path, variants=len(variants), computed=computed,
