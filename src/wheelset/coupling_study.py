@@ -250,6 +250,52 @@ def implied_history(wheelset: coupled.LinearSystem, desc, h: float | None = None
     return History(trajectory.time, tuple(names), np.column_stack(columns))
 
 
+#: Column groups of the convergence table: recorded outputs of a run (``ELEMENT.NAME``)
+#: that each group compares.
+COLUMN_GROUPS = {
+    "wheel displacements": lambda n: n.startswith("wheelset.d_") and "_wheel_" in n,
+    "contact forces": lambda n: n.startswith("contact_") and ".F_" in n,
+    "journal forces": lambda n: n.startswith("suspension_") and ".F_" in n}
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """The difference co-simulation vs monolithic loop over communication steps.
+
+    Attributes
+    ----------
+    steps : tuple of float
+        Communication steps [s].
+    errors : tuple of dict
+        Per step, :data:`COLUMN_GROUPS` name -> the largest :func:`difference` of its
+        columns.
+    order : float
+        :func:`observed_order` of the worst group's error.
+    """
+
+    steps: tuple[float, ...]
+    errors: tuple[dict[str, float], ...]
+    order: float
+
+
+def step_convergence(wheelset: coupled.LinearSystem, desc, steps, time: float) -> Convergence:
+    """Run the discrete-time system a master implies (:func:`implied_history`) for
+    ``time`` [s] at each of ``steps`` [s] and compare it with the monolithic loop on the
+    same samples (:func:`wheelset.system.monolithic_history`)."""
+    from .system import monolithic_history
+
+    errors = []
+    for h in steps:
+        d = dataclasses.replace(desc, step=h, stop_time=time)
+        run = implied_history(wheelset, d)
+        reference = monolithic_history(d, run.time)
+        errors.append({group: difference(run, reference, list(filter(keep, run.names)))
+                       for group, keep in COLUMN_GROUPS.items()})
+    order = observed_order(steps, [max(e.values()) for e in errors])
+    return Convergence(steps=tuple(float(h) for h in steps), errors=tuple(errors),
+                       order=float(order))
+
+
 # --------------------------------------------------------------------------- stability
 
 def apparent_mass(wheelset: coupled.LinearSystem, point: str, axis: str) -> float:
@@ -362,6 +408,6 @@ def stability_study(wheelset: coupled.LinearSystem, loop: coupled.Loop,
     return StabilityStudy(found, masses, predictions, abs(critical.imag) / (2 * math.pi))
 
 
-__all__ = ["PoleCheck", "PoleMatch", "StabilityStudy", "StudyOptions", "apparent_mass",
-           "difference", "identify_poles", "monolithic_poles", "observed_order",
+__all__ = ["COLUMN_GROUPS", "Convergence", "PoleCheck", "PoleMatch", "StabilityStudy",
+           "StudyOptions", "apparent_mass", "difference", "step_convergence", "identify_poles", "monolithic_poles", "observed_order",
            "pulse_test", "delay_limit", "single_mass_stable_step", "stability_study"]

@@ -45,12 +45,15 @@ def add_hunting_command(subparsers) -> None:
     p.set_defaults(handler=run_hunting)
 
 
-def _shape(mode: hunting.HuntingMode) -> str:
-    def polar(z: complex) -> str:
-        if abs(z) < 1e-12:
-            return "0"
-        return f"{abs(z):.3f} at {math.degrees(math.atan2(z.imag, z.real)):+.0f} deg"
+def polar(z: complex) -> str:
+    """A mode-shape ratio as magnitude and phase: ``0.532 at +118 deg`` (``0`` below
+    1e-12)."""
+    if abs(z) < 1e-12:
+        return "0"
+    return f"{abs(z):.3f} at {math.degrees(math.atan2(z.imag, z.real)):+.0f} deg"
 
+
+def _shape(mode: hunting.HuntingMode) -> str:
     return f"a0*yaw {polar(mode.yaw)}, torsion r0*dphi/2 {polar(mode.torsion)}"
 
 

@@ -66,8 +66,9 @@ class PaperTables:
                 "table1": [asdict(r) for r in self.table1],
                 "table2": [asdict(r) for r in self.table2], "not_in_paper": list(self.extra2)}
 
-    def markdown(self) -> str:
-        return _markdown(self)
+    def markdown(self, level: int = 2) -> str:
+        """Both tables as markdown, their headings at ``level`` (``##`` by default)."""
+        return _markdown(self, "#" * level)
 
 
 def _by_role(found: ModeSet) -> tuple[dict[str, int], list[int]]:
@@ -177,14 +178,14 @@ def _fmt(v: float | None, spec: str = ".2f") -> str:
     return "-" if v is None else format(v, spec)
 
 
-def _markdown(t: PaperTables) -> str:
-    lines = [f"## Table 1: non-rotating wheelset (W = 0), model `{t.model}`", "",
+def _markdown(t: PaperTables, heading: str) -> str:
+    lines = [f"{heading} Table 1: non-rotating wheelset (W = 0), model `{t.model}`", "",
              "| # | mode | paper f [Hz] | ours f [Hz] | ours kind | comparison |",
              "|---|---|---|---|---|---|"]
     for i, r in enumerate(t.table1, 1):
         lines.append(f"| {i} | {r.role} | {_fmt(r.paper_hz)} | {_fmt(r.ours_hz)} | "
                      f"{r.ours_kind} | {r.verdict} |")
-    lines += ["", f"## Table 2: rotating wheelset, W = {PAPER_SPEED:g} rad/s, "
+    lines += ["", f"{heading} Table 2: rotating wheelset, W = {PAPER_SPEED:g} rad/s, "
                   f"b = {PAPER_STIFFNESS_COEFFICIENT:g} s (inertial frame)", "",
               "| # | mode | paper f [Hz] (no damping) | ours f [Hz] | ours kind | paper D "
               "(damped) | ours D, stationary | ours D, rotating | comparison |",

@@ -121,12 +121,6 @@ def run_run(args) -> int:
     return 0
 
 
-#: Column groups of the convergence table.
-GROUPS = {"wheel displacements": lambda n: n.startswith("wheelset.d_") and "_wheel_" in n,
-          "contact forces": lambda n: n.startswith("contact_") and ".F_" in n,
-          "journal forces": lambda n: n.startswith("suspension_") and ".F_" in n}
-
-
 def run_study(args) -> int:
     """Stability boundary by bisection (at 0, the file's speed and speed.max) and the
     difference co-simulation vs monolithic loop per step.  The co-simulation here is the
@@ -161,26 +155,20 @@ def run_study(args) -> int:
               f"{study.critical_frequency:.1f} Hz; delay limit 2c/(3k) of the {axis} "
               f"contact {study.predictions[(point, axis)]:.3g} s, its apparent mass "
               f"{study.masses[(point, axis)]:.0f} kg")
-    wheelset = coupled.reduced_wheelset(reduced, desc.omega)
-    rows, worst = [], []
-    for h in args.steps:
-        d = dataclasses.replace(desc, step=h, stop_time=args.time)
-        run = coupling_study.implied_history(wheelset, d)
-        reference = system.monolithic_history(d, run.time)
-        errors = {g: coupling_study.difference(run, reference, list(filter(keep, run.names)))
-                  for g, keep in GROUPS.items()}
-        worst.append(max(errors.values()))
-        rows.append((h, errors))
-    order = coupling_study.observed_order(args.steps, worst)
+    found = coupling_study.step_convergence(coupled.reduced_wheelset(reduced, desc.omega),
+                                            desc, args.steps, args.time)
+    groups = coupling_study.COLUMN_GROUPS
     print(f"\ndifference co-simulation vs monolithic finite-element loop, {args.time:g} s "
           f"at omega = {desc.omega:g} rad/s (largest over time, relative to each "
           "column's peak):")
-    print("| step [s] | " + " | ".join(GROUPS) + " |")
-    print("|---:|" + "---:|" * len(GROUPS))
-    for h, errors in rows:
-        print(f"| {h:g} | " + " | ".join(f"{errors[g]:.2e}" for g in GROUPS) + " |")
-    print(f"observed order {order:.3f}")
-    figure = convergence(args.steps, worst, order, build / f"{desc.name}_convergence.png")
+    print("| step [s] | " + " | ".join(groups) + " |")
+    print("|---:|" + "---:|" * len(groups))
+    for h, errors in zip(found.steps, found.errors):
+        print(f"| {h:g} | " + " | ".join(f"{errors[g]:.2e}" for g in groups) + " |")
+    print(f"observed order {found.order:.3f}")
+    worst = [max(errors.values()) for errors in found.errors]
+    figure = convergence(args.steps, worst, found.order,
+                         build / f"{desc.name}_convergence.png")
     print(f"figure -> {figure}")
     return 0
 
