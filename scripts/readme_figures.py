@@ -107,11 +107,13 @@ class Exact:
 class Magnitude:
     """Every number within ``factor`` of the computed one (in magnitude, either way)
     and below ``target``; the text around them equal.  ``factor`` inf: below ``target``
-    only."""
+    only.  Two numbers both at most ``floor`` in magnitude match whatever their
+    ratio."""
 
     reason: str
     factor: float = 10.0
     target: float = math.inf
+    floor: float = 0.0
 
     def differs(self, printed: str, computed: str) -> str | None:
         (p_values, p_text), (c_values, c_text) = _numbers(printed), _numbers(computed)
@@ -122,7 +124,7 @@ class Magnitude:
                 if not abs(value) < self.target:
                     return f"{what} {value:g} is not below its target {self.target:g}"
             small, big = sorted((abs(p), abs(c)))
-            if math.isfinite(self.factor) and big > 0:
+            if math.isfinite(self.factor) and big > self.floor:
                 if not (small > 0 and big <= self.factor * small):
                     return f"{p:g} and {c:g} are more than a factor {self.factor:g} apart"
         return None
@@ -164,6 +166,24 @@ class Within:
         for p, c, s in zip(p_values, c_values, self.slack):
             if abs(p - c) > s:
                 return f"{p:g} and {c:g} differ by more than {s:g}"
+        return None
+
+
+@dataclass(frozen=True)
+class Relative:
+    """Each number within ``rel`` of the computed one, relative, sign included; the
+    text around equal."""
+
+    reason: str
+    rel: float
+
+    def differs(self, printed: str, computed: str) -> str | None:
+        (p_values, p_text), (c_values, c_text) = _numbers(printed), _numbers(computed)
+        if p_text != c_text or len(p_values) != len(c_values):
+            return "the text around the numbers differs"
+        for p, c in zip(p_values, c_values):
+            if abs(p - c) > self.rel * abs(c):
+                return f"{p:g} and {c:g} differ by more than {self.rel:g} relative"
         return None
 
 
@@ -660,14 +680,15 @@ def _(r):
     return f"{r.reduced.stability_threshold:.1f}"
 
 
-_ERA = ("identification errors at round-off level (ERA on exact steps): within a factor "
-        "30, and below the validation's target")
+_ERA = ("identification errors (ERA on exact steps) at round-off level, which moves "
+        "with the BLAS build (9e-11 and 4e-9 seen for one): within a factor 30 above "
+        "1e-8, any value below, and below the validation's target")
 
 
 @figure("validation-table", "fmu",
         Table(f"FE eigenvalues exact; {_ERA}",
-              columns=((4, Magnitude(_ERA, factor=30, target=1e-3)),
-                       (5, Magnitude(_ERA, factor=30, target=1e-2)))))
+              columns=((4, Magnitude(_ERA, factor=30, target=1e-3, floor=1e-8)),
+                       (5, Magnitude(_ERA, factor=30, target=1e-2, floor=1e-8)))))
 def _(r):
     """Every checked mode at every speed, a lateral pair at rest (one eigenvalue, two
     modes) as one row with the worse errors; the torsional mode at rest only (it does
@@ -1010,8 +1031,8 @@ def _(r):
 
 
 @figure("hunting-rigid-limit", "hunting-checks",
-        Exact("two digits: a third would be below the scan's Brent tolerance (1e-6 "
-              "relative)"))
+        Relative("the last difference (2.4e-5 of the speed) is 100 times the scan's "
+                 "Brent iterates' spread: 5 % relative", rel=0.05))
 def _(r):
     return ", ".join(e(v) for v in r.limit)
 
@@ -1062,13 +1083,15 @@ def _hunting_convergence(sources: Sources) -> SimpleNamespace:
     return _convergence(sources, 0.2, (70.0, 200.0, 500.0, 2000.0))
 
 
-_BRENT = ("changes at the scan's Brent tolerance (1e-6 relative) and round-off: at most "
-          "1e-5 m/s")
+_BRENT = ("differences of critical speeds at the level of the scan's Brent iterates, "
+          "which move with round-off (1e-8 to 8e-6 m/s seen; Brent's tolerance 1.6e-4 "
+          "m/s): below 2e-5 m/s")
+#: Its check: any value below 2e-5 m/s.
+_SCAN_NOISE = Magnitude(_BRENT, factor=math.inf, target=2e-5)
 
 
 @figure("hunting-mesh-table", "hunting-convergence",
-        Table(f"critical speeds exact; {_BRENT}",
-              columns=((4, Magnitude(_BRENT, factor=math.inf, target=1e-5)),)))
+        Table(f"critical speeds exact; {_BRENT}", columns=((4, _SCAN_NOISE),)))
 def _(r):
     lines = ["| mesh `max_element_length` [m] | DOFs | flexible `V_c` [m/s] | "
              "`V_c - V_c,rigid` [m/s] | change from the coarser mesh [m/s] |",
@@ -1085,13 +1108,11 @@ def _(r):
 
 _RITZ = ("the free basis's augmentation count moves with round-off (46 to 48, 51 to 55 and "
          "60 to 69 vectors seen)")
-_REDUCED = "the reduced model's difference is at round-off level: below 1e-7 m/s"
 
 
 @figure("hunting-band-table", "hunting-convergence",
-        Table(f"normal modes alone exact; {_RITZ}; {_REDUCED}",
-              columns=((1, Within(_RITZ, slack=(10,))),
-                       (2, Magnitude(_REDUCED, factor=math.inf, target=1e-7)))))
+        Table(f"normal modes alone exact; {_RITZ}; {_BRENT}",
+              columns=((1, Within(_RITZ, slack=(10,))), (2, _SCAN_NOISE))))
 def _(r):
     lines = ["| reduction `fmax` [Hz] | Ritz DOFs | `V_c - V_c,full` [m/s] | normal modes "
              "alone: DOFs | normal modes alone: `V_c - V_c,full` [m/s] |",
@@ -1124,15 +1145,13 @@ def _(r):
             f"{r.full - r.rigid:+.4f} m/s")
 
 
-@figure("hunting-convergence-0.4-mesh", "hunting-convergence-0.4",
-        Bound(f"a bound (the decade above) of {_BRENT}", factor=math.inf))
+@figure("hunting-convergence-0.4-mesh", "hunting-convergence-0.4", _SCAN_NOISE)
 def _(r):
     speeds = [row.critical_speed for row in r.meshes]
     return decade(float(np.max(np.abs(np.diff(speeds)))))
 
 
-@figure("hunting-convergence-0.4-reduced", "hunting-convergence-0.4",
-        Bound(f"a bound (the decade above) of round-off: {_REDUCED}", factor=math.inf))
+@figure("hunting-convergence-0.4-reduced", "hunting-convergence-0.4", _SCAN_NOISE)
 def _(r):
     return decade(max(abs(row.critical_speed - r.full) for row in r.bands))
 
@@ -1430,32 +1449,50 @@ def run_group(name: str, sources: Sources) -> tuple[str, dict[str, str], float]:
     return name, texts, time.perf_counter() - start
 
 
+@dataclass(frozen=True)
+class Computed:
+    """What :func:`compute` produced."""
+
+    texts: dict  #: figure name -> its computed text
+    failures: dict  #: group name -> the error that stopped it
+
+
 def compute(groups, sources: Sources = Sources(), jobs: int = 1,
-            progress: bool = True) -> dict[str, str]:
-    """Every figure of ``groups``, computed in ``jobs`` processes (the longest first)."""
+            progress: bool = True) -> Computed:
+    """Every figure of ``groups``, computed in ``jobs`` processes (the longest first).
+    A group that fails is recorded and the others go on."""
     order = sorted(groups, key=lambda g: -GROUPS[g].seconds)
     start = time.perf_counter()
     texts: dict[str, str] = {}
+    failures: dict[str, str] = {}
 
-    def report(i, name, seconds):
+    def done(i, name, outcome):
+        if isinstance(outcome, BaseException):
+            failures[name] = f"{type(outcome).__name__}: {outcome}"
+            line = f"FAILED: {failures[name]}"
+        else:
+            _, found, seconds = outcome
+            texts.update(found)
+            line = f"({seconds:.1f} s)"
         if progress:
-            print(f"[{time.perf_counter() - start:6.1f} s] {i}/{len(order)} {name} "
-                  f"({seconds:.1f} s)", file=sys.stderr, flush=True)
+            print(f"[{time.perf_counter() - start:6.1f} s] {i}/{len(order)} {name} {line}",
+                  file=sys.stderr, flush=True)
 
     if jobs <= 1 or len(order) <= 1:
         for i, g in enumerate(order, 1):
-            _, found, seconds = run_group(g, sources)
-            texts.update(found)
-            report(i, g, seconds)
-        return texts
+            try:
+                outcome = run_group(g, sources)
+            except Exception as exc:  # recorded, reported at the end
+                outcome = exc
+            done(i, g, outcome)
+        return Computed(texts, failures)
     context = multiprocessing.get_context("fork")
     with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-        futures = [pool.submit(run_group, g, sources) for g in order]
+        futures = {pool.submit(run_group, g, sources): g for g in order}
         for i, future in enumerate(as_completed(futures), 1):
-            name, found, seconds = future.result()
-            texts.update(found)
-            report(i, name, seconds)
-    return texts
+            exc = future.exception()
+            done(i, futures[future], exc if exc is not None else future.result())
+    return Computed(texts, failures)
 
 
 def selected(names) -> list[str]:
@@ -1496,31 +1533,32 @@ def main(argv=None) -> int:
         print("readme_figures: " + "\n  ".join(problems), file=sys.stderr)
         return 2
     start = time.perf_counter()
-    try:
-        computed = compute(groups, sources, args.jobs, not args.quiet)
-    except Exception as exc:  # a computation failed: say which and stop
-        print(f"readme_figures: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 2
+    result = compute(groups, sources, args.jobs, not args.quiet)
+    computed = result.texts
     if args.only:
         computed = {k: v for k, v in computed.items()
                     if k in args.only or FIGURES[k].group in args.only}
     differences = compare(text, computed, spans)
     elapsed = time.perf_counter() - start
+    failed = "".join(f"\nreadme_figures: group {g} failed, its figures are not checked: {why}"
+                     for g, why in result.failures.items())
     if args.check:
         for d in differences:
             print(d.message(str(args.readme)))
         verdict = (f"{len(differences)} figures differ" if differences
                    else "every figure within its tolerance")
-        print(f"readme_figures: {len(computed)} figures checked in {elapsed:.0f} s: {verdict}")
-        return 1 if differences else 0
+        print(f"readme_figures: {len(computed)} figures checked in {elapsed:.0f} s: {verdict}"
+              + failed)
+        return 2 if result.failures else 1 if differences else 0
     new, done = rewrite(text, computed, spans, args.force)
     if done:
         from wheelset.fileio import write_text
 
         write_text(args.readme, new)
     print(f"readme_figures: {len(computed)} figures computed in {elapsed:.0f} s; "
-          + (f"rewritten: {', '.join(dict.fromkeys(done))}" if done else "none rewritten"))
-    return 0
+          + (f"rewritten: {', '.join(dict.fromkeys(done))}" if done else "none rewritten")
+          + failed)
+    return 2 if result.failures else 0
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ import dataclasses
 import json
 import math
 import os
-import re
 import subprocess
 import sys
 import zipfile
@@ -347,11 +346,3 @@ def test_reduced_loop_poles_are_the_finite_element_loop_poles(package):
         match = match_eigenvalues(fe, reduced)
         assert np.all(match >= 0)
         np.testing.assert_allclose(reduced[match], fe, rtol=1e-6)
-
-
-def test_readme_states_the_largest_stable_step(stability):
-    text = (ROOT / "README.md").read_text()
-    match = re.search(r"largest stable communication step[^0-9]*([0-9.]+)e-0?([0-9])", text)
-    assert match, "README: no largest stable communication step stated"
-    stated = float(f"{match.group(1)}e-{match.group(2)}")
-    assert stated == pytest.approx(stability.bisection.step, rel=0.01)

@@ -286,17 +286,3 @@ def test_cli_prints_both_critical_speeds(tmp_path, capsys, coarse):
     rows = (tmp_path / "h.csv").read_text().splitlines()
     assert rows[1].startswith("0.2,flexible,") and rows[2].startswith("0.2,rigid,")
     assert float(rows[2].split(",")[3]) == pytest.approx(-rigid / 0.4785)  # omega = -V/r0
-
-
-def test_readme_figures(critical_speeds):
-    """The README's conicity-0.2 row is what the code gives (mesh-converged: the coarse
-    mesh's critical speed equals the default mesh's to 1e-8)."""
-    readme = (DEFAULT_MODEL_PATH.parents[1] / "README.md").read_text()
-    row = re.search(r"^\| 0\.2 \| 8\.64 \| ([0-9.]+) \(([0-9.]+)\) \| [0-9.]+ \| ([0-9.]+) "
-                    r"\(([0-9.]+)\) \| [0-9.]+ \| ([+-][0-9.]+) m/s", readme, re.MULTILINE)
-    assert row, "the README has no hunting row for conicity 0.2"
-    rigid, flexible = critical_speeds["rigid"], critical_speeds["flexible"]
-    assert float(row.group(1)) == pytest.approx(rigid, abs=1e-3)
-    assert float(row.group(2)) == pytest.approx(rigid * 3.6, abs=0.1)
-    assert float(row.group(3)) == pytest.approx(flexible, abs=1e-3)
-    assert float(row.group(5)) == pytest.approx(flexible - rigid, abs=1e-3)

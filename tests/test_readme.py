@@ -1,116 +1,138 @@
-"""The README's figures are what the code gives.
+"""The README's figures are computed by ``scripts/readme_figures.py``, never typed.
 
-Each headline figure of the README is recomputed here and compared with the text at the
-precision the README prints it, so that the README cannot drift from the code:
-
-- the paper's Tables 1 and 2 (``wheelset paper``), verbatim;
-- the Campbell figures: critical speeds and the stability threshold of the default model;
-- the reduced model's size and its truncation-error table;
-- the full FE eigenvalues (decay rate and frequency) in the FMU validation table.
-
-Tolerances: a printed figure must equal the computed one rounded as printed.  The
-truncation-error table prints two significant digits of errors of two kinds: truncation
-errors (eigenvalues, frequency responses, the static gain without static correction),
-held to 10 %, and round-off-level ones (the static gain with static correction at 1e-10,
-the threshold difference at 1e-8), which change with the BLAS build and are held to a
-factor of 3 and their target.
+The script defines every computed figure of the README with its tolerance, and its
+``--check`` recomputes them all (CI runs it: a few minutes).  Here, in seconds: the
+README's markers parse and name exactly the script's figures; the quick figures (the
+paper's tables, the Campbell figures, the contents) are what the library gives; and the
+check can fail: a printed figure off its tolerance is reported, and so is a model file
+changed without regenerating the README.
 """
 
 from __future__ import annotations
 
-import re
+import importlib.util
+import math
+import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from wheelset.assembly import damping_spec
-from wheelset.campbell import SweepOptions, critical_speeds, stability_threshold, sweep
-from wheelset.fmu_validation import fe_eigenvalues
-from wheelset.paper import paper_tables
-from wheelset.reduction import reduce_model, truncation_error
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 
-README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+#: Groups of the script that take seconds, checked here; the others in CI.
+QUICK = ("paper", "campbell", "readme")
 
 
-def figure(pattern: str) -> re.Match:
-    """The README's match of ``pattern`` (line breaks in it as any whitespace)."""
-    found = re.search(pattern.replace(" ", r"\s+"), README)
-    assert found, f"the README no longer has {pattern!r}"
-    return found
+def _load():
+    """The figure script as a module."""
+    spec = importlib.util.spec_from_file_location("readme_figures",
+                                                  ROOT / "scripts" / "readme_figures.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["readme_figures"] = module
+    spec.loader.exec_module(module)
+    return module
 
 
-def test_paper_tables_are_what_the_command_prints(default_model):
-    assert paper_tables(default_model).markdown().strip() in README
-
-
-def test_campbell_figures(default_model, default_matrices):
-    found = figure(r"critical speeds ([\d.]+) rad/s \(backward, first pair\) and ([\d.]+) "
-                   r"rad/s \(forward, first pair\); stability threshold ([\d.]+) rad/s")
-    damping = damping_spec(default_model)
-    speeds = np.linspace(0.0, default_model.speed_max, 101)  # the command's default
-    crossings = critical_speeds(sweep(default_matrices, speeds, damping, options=SweepOptions()))
-    backward = next(c.speed for c in crossings if c.kind == "backward")
-    forward = next(c.speed for c in crossings if c.kind == "forward")
-    threshold = stability_threshold(default_matrices, damping, default_model.speed_max)
-    assert (f"{backward:.1f}", f"{forward:.1f}", f"{threshold:.2f}") == found.groups()
+figures = _load()
 
 
 @pytest.fixture(scope="module")
-def report(default_model, default_matrices):
-    reduction = reduce_model(default_model, matrices=default_matrices)
-    return reduction, truncation_error(reduction)
+def text():
+    return README.read_text(encoding="utf-8")
 
 
-def test_reduced_model_size(report):
-    reduction, _ = report
-    basis, reduced = reduction.basis, reduction.reduced
-    found = figure(r"(\d+) modes \+ (\d+) static-correction \+ (\d+) augmentation vectors = "
-                   r"(\d+) DOFs, (\d+) states \(from (\d+) DOFs\)")
-    computed = (basis.n_modes, basis.n_static, basis.n_augmented, reduced.n_states // 2,
-                reduced.n_states, reduction.matrices.n_dof)
-    assert tuple(int(g) for g in found.groups()) == computed
+def test_markers_name_exactly_the_scripts_figures(text):
+    spans = figures.parse(text)
+    assert figures.check_markers(spans) == []
+    assert len({s.name for s in spans}) == len(figures.FIGURES)
+    assert {f.group for f in figures.FIGURES.values()} == set(figures.GROUPS)
 
 
-def _printed(row: str) -> float:
-    """The value in the README's table row that starts with ``row``."""
-    literal = r"\s+".join(re.escape(word) for word in row.split())
-    found = re.search(r"\| " + literal + r" \| ([0-9.e+-]+) \|", README)
-    assert found, f"the README has no table row {row!r}"
-    return float(found.group(1))
+def test_quick_figures_are_what_the_library_gives(text):
+    found = figures.compute(QUICK, progress=False)
+    assert found.failures == {}
+    computed = found.texts
+    assert {f.name for f in figures.FIGURES.values() if f.group in QUICK} == set(computed)
+    differences = figures.compare(text, computed, figures.parse(text))
+    assert not differences, "\n".join(d.message() for d in differences)
 
 
-def test_truncation_error_table(report):
-    _, r = report
-    truncation = {"eigenvalues, modes under fmax/2 (frequency, decay rate)": r.eigen_error,
-                  "frequency responses, every input-output pair, 0..fmax/2":
-                      float(r.response_error.max()),
-                  "static gain without static correction (reported, not a target)":
-                      r.static_error_without}
-    for row, value in truncation.items():
-        assert value == pytest.approx(_printed(row), rel=0.1), row
-    threshold_row = (f"stability threshold, reduced vs full ({r.threshold_full:.4f} rad/s "
-                     "both)")
-    assert f"{r.threshold_reduced:.4f}" == f"{r.threshold_full:.4f}"
-    round_off = {"static gain with static correction": (r.static_error, 1e-8),
-                 threshold_row: (r.threshold_error, 1e-2)}
-    for row, (value, target) in round_off.items():
-        printed = _printed(row)
-        assert printed / 3 <= value <= 3 * printed and value < target, row
+def test_a_changed_model_default_fails_the_check(text, tmp_path):
+    """Softer bearings in the model file without a regenerated README: the paper's
+    tables and the shear figures no longer match."""
+    model = tmp_path / "ru1sh_wheelset.toml"
+    source = (ROOT / "models" / "ru1sh_wheelset.toml").read_text()
+    assert source.count("radial_stiffness = 6e12") == 2
+    model.write_text(source.replace("radial_stiffness = 6e12", "radial_stiffness = 6e8"))
+    computed = figures.compute(["paper"], figures.Sources(model=model), progress=False).texts
+    failed = {d.span.name for d in figures.compare(text, computed, figures.parse(text))}
+    assert {"paper-tables", "shear-pairs"} <= failed, failed
 
 
-def test_fe_eigenvalues_of_the_validation_table(default_model, default_matrices):
-    """Every row of the README's validation table names an FE eigenvalue of the model at
-    its speed, to the printed digits."""
-    rows = re.findall(r"^\| ([\d.]+) \| [a-z ()]+ \| ([+-][\d.]+) \| ([\d.]+) \|", README,
-                      re.MULTILINE)
-    assert len(rows) >= 12
-    by_speed: dict[str, list[str]] = {}
-    for speed, alpha, freq in rows:
-        by_speed.setdefault(speed, []).append((alpha, freq))
-    for speed, printed in by_speed.items():
-        fe, _ = fe_eigenvalues(default_model, float(speed), 500.0, default_matrices)
-        computed = {(f"{lam.real:+.5f}", f"{lam.imag / (2 * np.pi):.4f}") for lam in fe}
-        for alpha, freq in printed:
-            assert (alpha if alpha[0] in "+-" else "+" + alpha, freq) in computed, (speed,
-                                                                                  alpha, freq)
+_TABLE = figures.Table("-", columns=((1, figures.Magnitude("-", factor=30)),))
+_ROUND_OFF = figures.Magnitude("-", factor=10, target=1e-8)
+
+
+@pytest.mark.parametrize("check, printed, computed, ok", [
+    (figures.Exact("-"), "52.45 / 158.98", "52.45 / 158.98", True),
+    (figures.Exact("-"), "52.45 / 158.98", "52.45 / 158.97", False),
+    (_ROUND_OFF, "4e-10", "4.1e-11", True),
+    (_ROUND_OFF, "4e-10", "3e-11", False),
+    (_ROUND_OFF, "4e-10", "2e-8", False),
+    (_ROUND_OFF, "worst 4e-10", "best 4e-10", False),
+    (figures.Magnitude("-", factor=math.inf, target=1e-5), "+3.1e-06", "-7.5e-06", True),
+    (figures.Bound("-", factor=3), "0.004", "0.0035", True),
+    (figures.Bound("-", factor=3), "0.003", "0.0035", False),
+    (figures.Bound("-", factor=3), "0.02", "0.0035", False),
+    (figures.Bound("-", factor=math.inf), "1e-7", "1.5e-8", True),
+    (figures.Magnitude("-", factor=30, floor=1e-8), "9e-11", "4e-9", True),
+    (figures.Magnitude("-", factor=30, floor=1e-8), "9e-11", "4e-8", False),
+    (figures.Relative("-", rel=0.05), "-2.4e-5", "-2.45e-5", True),
+    (figures.Relative("-", rel=0.05), "+2.4e-5", "-2.4e-5", False),
+    (figures.Within("-", slack=(0, 4)), "5 + 24", "5 + 28", True),
+    (figures.Within("-", slack=(0, 4)), "5 + 23", "5 + 28", False),
+    (figures.Within("-", slack=(0, 4)), "6 + 28", "5 + 28", False),
+    (_TABLE, "| a | b |\n|---|---|\n| 1 | 2e-9 |", "| a | b |\n|---|---|\n| 1 | 5e-8 |", True),
+    (_TABLE, "| a | b |\n|---|---|\n| 1 | 2e-9 |", "| a | b |\n|---|---|\n| 2 | 2e-9 |", False),
+    (_TABLE, "| a |\n|---|\n| 1 |", "| a |\n|---|\n| 1 |\n| 2 |", False),
+], ids=["exact", "exact-differs", "magnitude", "magnitude-factor", "magnitude-target",
+        "magnitude-text", "below-target-any-sign", "below-floor", "above-floor", "relative",
+        "relative-sign", "bound", "bound-too-low",
+        "bound-too-loose", "bound-any", "within", "within-too-far", "within-exact-entry",
+        "table-column", "table-exact-cell", "table-rows"])
+def test_tolerances(check, printed, computed, ok):
+    assert (check.differs(printed, computed) is None) == ok
+
+
+@pytest.mark.parametrize("text, message", [
+    ("a <!-- figure: x -->1", "figure 'x' is never closed"),
+    ("<!-- figure: x --><!-- figure: y -->1<!-- /figure -->", "opens inside figure 'x'"),
+    ("a\nb <!-- /figure -->", "2: a closing marker without its figure"),
+], ids=["unclosed", "nested", "stray"])
+def test_broken_markers(text, message):
+    with pytest.raises(figures.ReadmeError, match=message):
+        figures.parse(text)
+
+
+def test_unknown_and_missing_figures_are_named():
+    spans = figures.parse("x <!-- figure: no-such-figure -->1<!-- /figure -->")
+    problems = figures.check_markers(spans)
+    assert problems[0] == "README.md:1: unknown figure 'no-such-figure'"
+    assert len(problems) == 1 + len(figures.FIGURES)
+
+
+def test_rewrite_keeps_figures_within_tolerance_and_indents_blocks():
+    text = ("a <!-- figure: reduction-static-error -->3.7e-10<!-- /figure --> b "
+            "<!-- figure: campbell-backward -->269.4<!-- /figure -->\n"
+            "- item\n  <!-- figure: system-accuracy-table -->\n  | old |\n"
+            "  <!-- /figure -->\n")
+    computed = {"reduction-static-error": "4e-10", "campbell-backward": "269.3",
+                "system-accuracy-table": "| h |\n|---|\n| 1 |"}
+    new, done = figures.rewrite(text, computed, figures.parse(text))
+    assert done == ["campbell-backward", "system-accuracy-table"]
+    assert new == ("a <!-- figure: reduction-static-error -->3.7e-10<!-- /figure --> b "
+                   "<!-- figure: campbell-backward -->269.3<!-- /figure -->\n"
+                   "- item\n  <!-- figure: system-accuracy-table -->\n  | h |\n  |---|\n"
+                   "  | 1 |\n  <!-- /figure -->\n")
+    assert figures.compare(new, computed, figures.parse(new)) == []

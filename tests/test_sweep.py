@@ -486,25 +486,16 @@ def test_cli_runs_a_study_and_writes_table_plots_and_sensitivities(coarse_data, 
           pq.read_table(out / "results.parquet"))
 
 
-def test_readme_wear_study_figures():
-    """The README's new -> worn figures of the wear study (stiff bearings) recomputed:
-    the two corner variants of studies/wear.toml."""
-    import re
-
-    readme = " ".join((ROOT / "README.md").read_text().split())
+def test_wear_corners_threshold_is_the_first_forward_critical_speed():
+    """New and worn wheels on the stiff bearings of studies/wear.toml: the stability
+    threshold is the first forward critical speed (stiffness-proportional material
+    damping alone destabilises forward whirl above it), to the sweep's interpolation
+    between its 36 speeds (0.004 rad/s)."""
     wear = load_study(ROOT / "studies" / "wear.toml")
     corners = [v for v in wear.variants() if v.parameters["bearing_stiffness"] == 6e12
                and v.parameters["rolling_radius"] in (0.4785, 0.44)]
-    new, worn = (run_variant(v.data, wear.quantities)["values"] for v in corners)
-    for text, column, digits in (
-            ("first lateral pair at rest {} -> {} Hz", "f_forward1_at_0", 2),
-            ("torsion {} -> {} Hz", "f_torsional1_at_0", 2),
-            ("first backward critical speed {} -> {} rad/s", "critical_speed_backward1", 2),
-            ("stability threshold {} -> {} rad/s", "stability_threshold", 2),
-            ("at 300 rad/s {} -> {} N", "peak_F_left_bearing_z", 0)):
-        expected = text.format(f"{new[column]:.{digits}f}", f"{worn[column]:.{digits}f}")
-        assert expected in readme, (expected, re.findall(text.split("{}")[0] + r"\S+", readme))
-    for values in (new, worn):
+    assert len(corners) == 2
+    for values in (run_variant(v.data, wear.quantities)["values"] for v in corners):
         assert values["stability_threshold"] == pytest.approx(
             values["critical_speed_forward1"], abs=0.004)
 
