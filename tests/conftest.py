@@ -96,12 +96,15 @@ def of_kind(mode_set, *kinds: str) -> np.ndarray:
                      if k in kinds])
 
 
-def pair_frequencies(mode_set) -> np.ndarray:
+def pair_frequencies(mode_set, rho: float) -> np.ndarray:
     """Angular frequencies [rad/s] of the lateral modes at zero speed, one per
-    degenerate (forward, backward) pair."""
+    degenerate (forward, backward) pair; ``rho`` [1/s] the model's :func:`spectral_radius`."""
     beta = of_kind(mode_set, "forward", "backward").imag
     beta = beta[: len(beta) // 2 * 2]  # a pair cut in two by the mode count
-    np.testing.assert_allclose(beta[0::2], beta[1::2], rtol=1e-9,
+    # Round-off splits a double eigenvalue by eps*rho times up to the state dimension n
+    # (measured 130 eps*rho on the free-free beam's 396 states, on one BLAS kernel).
+    split = 2 * mode_set.shapes.shape[0] * np.finfo(float).eps * rho
+    np.testing.assert_allclose(beta[0::2], beta[1::2], rtol=0, atol=split,
                                err_msg="lateral pairs are not degenerate at zero speed")
     return beta[0::2]
 

@@ -14,7 +14,7 @@ import pytest
 from scipy.optimize import brentq
 
 from conftest import (STEEL, disk, model_modes, observed_rate, of_kind, pair_frequencies,
-                      pin, rigid_count, shaft_model)
+                      pin, rigid_count, shaft_model, spectral_radius)
 
 E, G, RHO = STEEL["youngs_modulus"], STEEL["shear_modulus"], STEEL["density"]
 MESHES = (4, 8, 16, 32)
@@ -50,17 +50,20 @@ def simply_supported():
                             bearings=[pin("left", 0.0), pin("right", SS_LENGTH)])
         mode_set = model_modes(model, count=10)
         assert rigid_count(mode_set) == 2  # axial translation and spin are free
-        errors.append(pair_frequencies(mode_set)[:3] / exact - 1.0)
+        errors.append(pair_frequencies(mode_set, spectral_radius(model))[:3] / exact - 1.0)
     return np.array(errors)
 
 
 def test_simply_supported_beam_converges_to_the_rayleigh_beam(simply_supported):
+    # The cubic element's leading error (k*h)^4/1440 is 5.2e-6 for mode 3 on 32 elements.
     assert np.abs(simply_supported[-1]).max() < 1e-5
     assert np.all(simply_supported > 0), "a conforming element is too stiff, never soft"
 
 
 @pytest.mark.parametrize("mode", [0, 1, 2], ids=["mode1", "mode2", "mode3"])
 def test_simply_supported_beam_frequency_error_is_fourth_order(simply_supported, mode):
+    # The fit over 4..32 elements carries the h^6 term (mode 3: k*h = 2.4 on four
+    # elements): measured 3.93 to 3.99, far from the neighbouring orders 2 and 6.
     assert observed_rate(MESHES, simply_supported[:, mode]) == pytest.approx(4.0, abs=0.15)
 
 
@@ -69,12 +72,15 @@ def test_the_element_is_a_rayleigh_beam_not_an_euler_bernoulli_one():
     of Euler-Bernoulli, whose (r*beta)^2/2 rotary-inertia gap it resolves."""
     model = shaft_model(SS_LENGTH, SS_DIAMETER, MESHES[-1],
                         bearings=[pin("left", 0.0), pin("right", SS_LENGTH)])
-    got = pair_frequencies(model_modes(model, count=8))[:3]
+    got = pair_frequencies(model_modes(model, count=8), spectral_radius(model))[:3]
     beta = np.arange(1, 4) * np.pi / SS_LENGTH
     area, second_moment = section(SS_DIAMETER)
     euler_bernoulli = np.sqrt(E * second_moment / (RHO * area)) * beta**2
     gap = euler_bernoulli / rayleigh_beam(beta, SS_DIAMETER) - 1.0
-    np.testing.assert_allclose(gap, (beta * SS_DIAMETER / 4) ** 2 / 2, rtol=0.01)
+    # The first term of sqrt(1 + (r*beta)^2) - 1; the next, relative (r*beta)^2/4, is
+    # 5.5e-4 for mode 3.
+    np.testing.assert_allclose(gap, (beta * SS_DIAMETER / 4) ** 2 / 2, rtol=1e-3)
+    # The mesh's own error (below 5.2e-6) is under 0.5 % of the gap (1.2e-4 .. 1.1e-3).
     assert np.all(np.abs(got / euler_bernoulli - 1.0) > 0.9 * gap)
 
 
@@ -103,6 +109,7 @@ def free_free_omega(n: int) -> float:
 
 
 def test_free_free_roots():
+    # The reference roots are given to 7 decimals.
     np.testing.assert_allclose([free_free_beta(n) * FF_LENGTH for n in (1, 2, 3)],
                                [4.7300408, 7.8532046, 10.9956078], atol=1e-7)
 
@@ -112,20 +119,24 @@ def free_free():
     exact = np.array([free_free_omega(n) for n in (1, 2, 3)])
     errors = []
     for elements in FF_MESHES:
-        mode_set = model_modes(shaft_model(FF_LENGTH, FF_DIAMETER, elements), count=14)
+        model = shaft_model(FF_LENGTH, FF_DIAMETER, elements)
+        mode_set = model_modes(model, count=14)
         assert rigid_count(mode_set) == 6
         assert mode_set.kinds[:6] == ("rigid",) * 6
-        errors.append(pair_frequencies(mode_set)[:3] / exact - 1.0)
+        errors.append(pair_frequencies(mode_set, spectral_radius(model))[:3] / exact - 1.0)
     return np.array(errors)
 
 
 def test_free_free_beam_has_the_closed_form_frequencies(free_free):
+    # (k*h)^4/1440 again: 9.7e-6 for mode 3 on 32 elements (the Rayleigh quotient's
+    # remainder, 1e-9, is far below).
     assert np.abs(free_free[-1]).max() < 2e-5
     assert np.all(free_free > 0)
 
 
 @pytest.mark.parametrize("mode", [0, 1, 2], ids=["mode1", "mode2", "mode3"])
 def test_free_free_beam_frequency_error_is_fourth_order(free_free, mode):
+    # The h^6 term again, from the 8-element mesh: measured 3.89 to 3.97.
     assert observed_rate(FF_MESHES, free_free[:, mode]) == pytest.approx(4.0, abs=0.15)
 
 
@@ -139,8 +150,13 @@ def test_torsion_of_two_disks_on_a_massless_shaft():
     mode_set = model_modes(model, count=20)
     k_t = G * 2 * section(diameter)[1] / length
     torsion = of_kind(mode_set, "torsional")
-    assert torsion[0].imag == pytest.approx(np.sqrt(k_t * (1 / I1 + 1 / I2)), rel=1e-9)
-    assert torsion[0].real == 0.0 or abs(torsion[0].real) < 1e-9 * abs(torsion[0])
+    # The shaft's polar inertia (2.4e-10 of the lighter disk's) lowers omega by less than
+    # that.  Round-off: eps*rho, rho = 1.8e8 1/s from the nearly massless shaft's nodes, is
+    # 2e-10 of omega (the old 1e-9 was 5 of it: BLAS kernels differ by 0.4); 100 of it.
+    round_off = 100 * np.finfo(float).eps * spectral_radius(model)
+    omega = np.sqrt(k_t * (1 / I1 + 1 / I2))
+    assert torsion[0].imag == pytest.approx(omega, rel=2.4e-10 + round_off / omega)
+    assert torsion[0].real == 0.0 or abs(torsion[0].real) < round_off  # undamped
     assert rigid_count(mode_set) == 6
 
 
@@ -164,6 +180,8 @@ def test_axial_rod_on_an_end_spring_converges_at_second_order():
         assert rigid_count(mode_set) == 5  # the spring restrains only u
         errors.append(of_kind(mode_set, "axial")[:2].imag / exact - 1.0)
     errors = np.array(errors)
+    # The linear element's leading error (kappa*h)^2/24 is 4.8e-4 for mode 2 on 32
+    # elements; the rates, with the h^4 term, measured 2.001 and 2.007.
     assert np.abs(errors[-1]).max() < 1e-3
     for mode in (0, 1):
         assert observed_rate(MESHES, errors[:, mode]) == pytest.approx(2.0, abs=0.05)
@@ -179,7 +197,9 @@ def test_mass_on_an_axial_spring():
     k_rod = E * section(diameter)[0] / length
     axial = of_kind(model_modes(model, count=12), "axial")
     expected = np.sqrt(1.0 / (1.0 / k_bearing + 1.0 / k_rod) / mass)
-    assert axial[0].imag == pytest.approx(expected, rel=1e-7)  # rod mass: 5e-8
+    # The rod's mass (1.5e-8 of the disk's) lowers omega by at most half that (measured
+    # 6.3e-9); round-off, 100 eps*rho/omega, is 2.3e-9.
+    assert axial[0].imag == pytest.approx(expected, rel=2e-8)
 
 
 # -------------------------------------------------------------- gyroscopic rigid disk
@@ -218,5 +238,7 @@ def test_gyroscopic_split_of_a_rigid_disk(disk_on_shaft, speed):
                 "backward": sorted([translation, (-I0 * speed + root) / (2 * I)])}
     mode_set = model_modes(disk_on_shaft, speed=speed, count=6)
     assert rigid_count(mode_set) == 2
+    # The shaft's mass, 7.7e-8 of the disk's, lowers a frequency by at most half that
+    # (measured 3.8e-8); round-off, eps*rho/omega, is 3e-11.
     for kind, omegas in expected.items():
-        np.testing.assert_allclose(np.sort(of_kind(mode_set, kind).imag), omegas, rtol=1e-6)
+        np.testing.assert_allclose(np.sort(of_kind(mode_set, kind).imag), omegas, rtol=1e-7)

@@ -63,6 +63,7 @@ def element():
 
 def test_section_properties():
     d, di = 0.165, 0.026
+    # The same few flops: equal to the bit here (1e-15 is 4.5 eps).
     assert SECTION.area == pytest.approx(np.pi * (d**2 - di**2) / 4, rel=1e-15)
     assert SECTION.second_moment == pytest.approx(np.pi * (d**4 - di**4) / 64, rel=1e-15)
     assert SECTION.polar_moment == 2 * SECTION.second_moment
@@ -71,10 +72,12 @@ def test_section_properties():
 def test_bending_stiffness_is_the_classic_hermite_matrix(element):
     """12EJ/l^3, 6EJ/l^2, 4EJ/l, 2EJ/l in both planes."""
     K, l, ej = element["K"], LENGTH, E * SECTION.second_moment
+    # This test and the mass, rod and gyroscopic ones: Gauss sums of shape functions against
+    # closed forms, some 100 eps apart at most (measured 5.5 eps); 1e-12 is 45 times that.
     np.testing.assert_allclose(block(K, V_PLANE), ej * hermite_stiffness(l), rtol=1e-12)
     np.testing.assert_allclose(block(K, W_PLANE), ej * T @ hermite_stiffness(l) @ T,
                                rtol=1e-12)
-    assert K[V, V] == pytest.approx(12 * ej / l**3, rel=1e-13)
+    assert K[V, V] == pytest.approx(12 * ej / l**3, rel=1e-13)  # measured 3.2 eps
 
 
 def test_mass_is_the_consistent_mass_with_rotary_inertia(element):
@@ -84,7 +87,8 @@ def test_mass_is_the_consistent_mass_with_rotary_inertia(element):
     expected = rho_a * hermite_mass(l) + rho_j * rotary_inertia(l)
     np.testing.assert_allclose(block(M, V_PLANE), expected, rtol=1e-12)
     np.testing.assert_allclose(block(M, W_PLANE), T @ expected @ T, rtol=1e-12)
-    assert M[V, V] == pytest.approx(156 * rho_a * l / 420 + 36 * rho_j / (30 * l), rel=1e-13)
+    assert M[V, V] == pytest.approx(156 * rho_a * l / 420 + 36 * rho_j / (30 * l),
+                                    rel=1e-13)  # measured 0.8 eps
 
 
 def test_axial_and_torsion_are_linear_rods(element):
@@ -142,13 +146,17 @@ def test_element_matrix_properties(section, length):
     M = shaft.mass(length, section, RHO)
     K = shaft.stiffness(length, section, E, G)
     Gm = shaft.gyroscopic(length, section, RHO)
+    # Sums of outer products are symmetric to the bit; 1e-15 (4.5 eps) allows reordering.
     np.testing.assert_allclose(M, M.T, rtol=0, atol=1e-15 * np.abs(M).max())
     np.testing.assert_allclose(K, K.T, rtol=0, atol=1e-15 * np.abs(K).max())
     np.testing.assert_allclose(Gm, -Gm.T, rtol=0, atol=1e-15 * np.abs(Gm).max())
     assert np.linalg.eigvalsh(M).min() > 0
     # Exactly six rigid-body motions: K r = 0 for each, and no seventh zero eigenvalue.
     r = rigid_motions(length)
+    # K r cancels 12 terms of a few eps each (|r| <= 2): measured 0.04 eps of max |K|.
     assert np.abs(K @ r).max() <= 1e-12 * np.abs(K).max()
+    # eigvalsh's backward error, a few eps of the largest, is where the zeros come out
+    # (1e-16 of it); the least non-zero is 6e-6 of it (the short element's torsion).
     eigenvalues = np.linalg.eigvalsh(K)
     assert np.sum(eigenvalues < 1e-12 * eigenvalues.max()) == 6
     assert eigenvalues.min() > -1e-12 * eigenvalues.max()
@@ -187,6 +195,7 @@ def test_assembled_stiffness_is_symmetric_positive_semidefinite(assembled):
     K = assembled.K.toarray()
     np.testing.assert_array_equal(K, K.T)
     eigenvalues = np.linalg.eigvalsh(K)
+    # eigvalsh's backward error: n*eps of the largest at most (7e-14 for 324 DOFs).
     assert eigenvalues.min() >= -1e-12 * eigenvalues.max()
 
 
@@ -206,6 +215,7 @@ def test_the_rotation_generator(assembled):
     np.testing.assert_array_equal(R @ R, -np.diag(lateral.astype(float)))
     for name in ("M", "G", "K", "M_shaft", "K_shaft"):
         A = getattr(assembled, name).toarray()
+        # R only permutes and flips signs: A R - R A is exact, zero for an axisymmetric A.
         assert np.abs(A @ R - R @ A).max() <= 1e-12 * np.abs(A).max(), name
 
 
@@ -231,8 +241,10 @@ def test_the_default_wheelset_has_one_rigid_mode_its_spin(default_model):
     mode_set = model_modes(default_model, count=3)
     assert mode_set.kinds[0] == "rigid" and rigid_count(mode_set) == 1
     spin = np.abs(mode_set.shapes[:, 0])
-    np.testing.assert_allclose(spin[PHI::6], 1.0, rtol=1e-6)
-    assert np.delete(spin, np.s_[PHI::6]).max() < 1e-6
+    # The spin is the exact rigid motion through an SVD of K times the six motions and an
+    # M-normalisation: a few eps in each entry (measured 1e-16); 1e-12 is 4500 eps.
+    np.testing.assert_allclose(spin[PHI::6], 1.0, rtol=1e-12)
+    assert np.delete(spin, np.s_[PHI::6]).max() < 1e-12
 
 
 # ------------------------------------------------- rotating-frame disk (paper, eq. 34-35)
@@ -264,6 +276,8 @@ def test_rotating_frame_reproduces_the_papers_disk_gyroscopic_matrix(speed):
     G_D = np.zeros((6, 6))
     G_D[V, W], G_D[W, V] = -2 * m, 2 * m
     G_D[THETA, PSI], G_D[PSI, THETA] = I0 - 2 * I, 2 * I - I0
+    # The difference of two assembled systems cancels the shaft's share: measured 17 eps;
+    # atol (1.4e-12 of the largest entry, 2m*W) lets the zeros carry that round-off too.
     np.testing.assert_allclose(C, speed * G_D, rtol=1e-12, atol=1e-9 * speed)
 
 
@@ -274,6 +288,7 @@ def test_rotating_frame_gives_the_corrected_spin_stiffness(speed):
     m, I0, I = 364.57, 54.69, 27.88
     _, K = disk_contribution(speed, "rotating")
     K_Dw = np.diag([0.0, m, m, 0.0, I - I0, I - I0])
+    # As for C: atol is 2.7e-12 of the largest entry, m*W^2 (measured exact).
     np.testing.assert_allclose(K, -speed**2 * K_Dw, rtol=1e-12, atol=1e-9 * speed**2)
     assert K[THETA, THETA] > 0 and K[V, V] < 0
 
@@ -281,5 +296,6 @@ def test_rotating_frame_gives_the_corrected_spin_stiffness(speed):
 def test_fixed_frame_disk_has_only_the_polar_gyroscopic_coupling():
     speed, I0 = 700.0, 54.69
     C, K = disk_contribution(speed, "inertial")
+    # The difference of two assembled systems: measured 0.9 eps; the zeros are exact.
     np.testing.assert_allclose(C, speed * disk_element.gyroscopic(I0), rtol=1e-12)
     assert not K.any()

@@ -76,12 +76,14 @@ def element():
 def test_shear_parameter():
     phi = timoshenko.shear_parameter(LENGTH, SECTION, E, G, KAPPA)
     expected = 12 * E * SECTION.second_moment / (KAPPA * G * SECTION.area * LENGTH**2)
-    assert phi == pytest.approx(expected, rel=1e-15)
+    assert phi == pytest.approx(expected, rel=1e-15)  # the same few flops, maybe reordered
 
 
 def test_bending_stiffness_is_the_classic_timoshenko_matrix(element):
     K, phi, ej = element["K"], element["phi"], E * SECTION.second_moment
     expected = ej * classic_stiffness(LENGTH, phi)
+    # This and the next two tests: Gauss sums of shape-function products against closed
+    # forms, some 100 eps apart at most (measured 4.5 eps); 1e-12 is 45 times that.
     np.testing.assert_allclose(block(K, V_PLANE), expected, rtol=1e-12)
     np.testing.assert_allclose(block(K, W_PLANE), T @ expected @ T, rtol=1e-12)
 
@@ -90,12 +92,14 @@ def test_mass_is_nelsons_translational_plus_rotary_mass(element):
     M, phi = element["M"], element["phi"]
     expected = (RHO * SECTION.area * classic_translational_mass(LENGTH, phi)
                 + RHO * SECTION.second_moment * classic_rotary_mass(LENGTH, phi))
+    # rtol as for K; no entry is zero (the least is 2e-3 of the largest): atol never acts.
     np.testing.assert_allclose(block(M, V_PLANE), expected, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(block(M, W_PLANE), T @ expected @ T, rtol=1e-12, atol=1e-15)
 
 
 def test_gyroscopic_matrix_is_the_polar_rotary_mass_between_the_planes(element):
     expected = -RHO * SECTION.polar_moment * T @ classic_rotary_mass(LENGTH, element["phi"])
+    # rtol as for K; no entry is zero (the least is 5e-3 of the largest): atol never acts.
     np.testing.assert_allclose(block(element["G"], W_PLANE, V_PLANE), expected, rtol=1e-12,
                                atol=1e-15)
     np.testing.assert_allclose(block(element["G"], V_PLANE, W_PLANE), -expected.T,
@@ -105,12 +109,14 @@ def test_gyroscopic_matrix_is_the_polar_rotary_mass_between_the_planes(element):
 def test_axial_and_torsion_parts_are_the_euler_bernoulli_elements(element):
     eb_m, eb_k = shaft.mass(LENGTH, SECTION, RHO), shaft.stiffness(LENGTH, SECTION, E, G)
     rods = [0, 3, 6, 9]  # u and phi at both nodes
+    # The same rod integrands: equal up to the order of summation (measured equal).
     np.testing.assert_allclose(block(element["M"], rods), block(eb_m, rods), rtol=1e-14)
     np.testing.assert_allclose(block(element["K"], rods), block(eb_k, rods), rtol=1e-14)
 
 
 def test_without_shear_flexibility_the_element_is_the_euler_bernoulli_one():
     """Phi = 0: mass and gyroscopic matrices are exactly those of the Rayleigh beam."""
+    # Two quadratures of the same polynomials: a few eps apart (measured 3.3 eps).
     np.testing.assert_allclose(timoshenko.mass(LENGTH, SECTION, RHO, 0.0),
                                shaft.mass(LENGTH, SECTION, RHO), rtol=1e-13, atol=1e-16)
     np.testing.assert_allclose(timoshenko.gyroscopic(LENGTH, SECTION, RHO, 0.0),
@@ -124,12 +130,15 @@ def test_element_matrix_properties(section, length):
     M = timoshenko.mass(length, section, RHO, phi)
     K = timoshenko.stiffness(length, section, E, G, KAPPA)
     Gm = timoshenko.gyroscopic(length, section, RHO, phi)
+    # Sums of outer products are symmetric to the bit; 1e-15 (4.5 eps) allows reordering.
     np.testing.assert_allclose(M, M.T, rtol=0, atol=1e-15 * np.abs(M).max())
     np.testing.assert_allclose(K, K.T, rtol=0, atol=1e-15 * np.abs(K).max())
     np.testing.assert_allclose(Gm, -Gm.T, rtol=0, atol=1e-15 * np.abs(Gm).max())
     assert np.linalg.eigvalsh(M).min() > 0
     r = rigid_motions(length)  # a rigid turn has no shear strain: psi = v'
+    # K r cancels 12 terms of a few eps each (|r| <= 2): measured 0.04 eps of max |K|.
     assert np.abs(K @ r).max() <= 1e-11 * np.abs(K).max()
+    # The zeros come out at 1e-16 of the largest, the least non-zero at 1.3e-3.
     eigenvalues = np.linalg.eigvalsh(K)
     assert np.sum(eigenvalues < 1e-11 * eigenvalues.max()) == 6
     assert eigenvalues.min() > -1e-11 * eigenvalues.max()
@@ -140,12 +149,14 @@ def test_element_matrix_properties(section, length):
     pytest.param(1.0 - 1e-9, 2 * (1 + NU) / (4 + 3 * NU), id="thin-tube-limit"),
 ])
 def test_cowper_shear_coefficient_limits(inner, expected):
+    # A few flops; the formula is stationary in m^2 at m = 1, so m = 1 - 1e-9 is the
+    # thin tube's limit to 1e-17.
     assert timoshenko.cowper_shear_coefficient(1.0, inner, NU) == pytest.approx(expected,
-                                                                                 rel=1e-8)
+                                                                                 rel=1e-14)
 
 
 def test_poisson_ratio_of_the_papers_steel():
-    assert timoshenko.poisson_ratio(E, G) == pytest.approx(0.3001486, abs=1e-7)
+    assert timoshenko.poisson_ratio(E, G) == pytest.approx(0.3001486, abs=1e-7)  # 7 decimals
 
 
 # --------------------------------------------------- simply supported Timoshenko beam
@@ -208,6 +219,7 @@ def test_the_closed_form_is_well_below_the_rayleigh_beam():
 
 
 def test_simply_supported_timoshenko_beam_converges_to_the_closed_form(simply_supported):
+    # The element's second-order error: 1.24e-3 for mode 3 on 32 elements.
     assert np.abs(simply_supported[-1]).max() < 1.5e-3
     assert np.all(simply_supported > 0), "a conforming element is too stiff, never soft"
 
@@ -217,6 +229,7 @@ def test_simply_supported_timoshenko_beam_error_is_second_order(simply_supported
     """The element's shear strain ``v' - psi`` is constant along it, and the mode's is a
     cosine: its best piecewise-constant fit is O(h) off, the frequency O(h^2).  (The
     Euler-Bernoulli element's fourth order returns as shear flexibility vanishes.)"""
+    # Higher-order terms on the coarse meshes: measured 2.02 to 2.05.
     assert observed_rate(MESHES, simply_supported[:, mode]) == pytest.approx(2.0, abs=0.1)
 
 
@@ -227,7 +240,9 @@ def test_the_supports_of_the_model_give_the_same_beam():
             {"name": "b", "position": SS_LENGTH, "radial_stiffness": 1e16}]
     model = parse_model(timoshenko_data(SS_LENGTH, SS_DIAMETER, 16, bearings=pins))
     exact = pinned_v_plane_frequencies(dataclasses.replace(model, bearings=()))
-    got = pair_frequencies(model_modes(model, count=10))[:3]
+    got = pair_frequencies(model_modes(model, count=10), spectral_radius(model))[:3]
+    # The 1e16 N/m pins' compliance lowers modes 1..3 by 2.9e-8, 9.0e-8 and 1.5e-7;
+    # round-off, eps*rho/omega, is 4e-12.
     np.testing.assert_allclose(got, exact, rtol=1e-6)
 
 
@@ -243,9 +258,12 @@ def test_frequencies_approach_euler_bernoulli_as_the_shear_coefficient_grows():
         timoshenko_data(SS_LENGTH, SS_DIAMETER, 16, shear_coefficient=k))) / eb
         for k in kappas])
     assert np.all(gaps > 0)
-    assert gaps[-1].max() < 1e-4
+    # Mode 3's 17 % shear drop at Cowper's 0.85, times 0.85/kappa: 1.4e-6 at kappa = 1e5
+    # (measured 1.8e-6 on this mesh).
+    assert gaps[-1].max() < 1e-5
     for mode in range(3):
         slope = np.polyfit(np.log(kappas), np.log(gaps[:, mode]), 1)[0]
+        # The next term, in 1/kappa^2, bends the fit by 1e-3 (measured -1.0010 at most).
         assert slope == pytest.approx(-1.0, abs=0.02)
 
 
