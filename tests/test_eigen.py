@@ -47,12 +47,16 @@ def test_rotating_frame_eigenvalues_are_the_fixed_ones_shifted(damped_bearings_m
     rotating = sla.eigvals(state_matrix(system_at(
         matrices, speed, damping_spec(damped_bearings_model, damping), "rotating")))
     assert set(KAPPA) <= set(fixed.kinds), fixed.kinds
+    # Two dense solutions, each off by a few eps*rho (rho = 3.9e8 1/s, the damped state
+    # matrix's spectral radius): measured 4.9 eps*rho apart on five BLAS kernels, where
+    # the old 1e-8*|lambda| allowed 23 for the lowest mode.
+    round_off = 100 * np.finfo(float).eps * np.abs(rotating).max()
     for lam, kind in zip(fixed.eigenvalues, fixed.kinds):
         if kind == "rigid":
             continue
         predicted = lam - 1j * KAPPA[kind] * speed
         nearest = rotating[np.argmin(np.abs(rotating - predicted))]
-        assert abs(nearest - predicted) <= 1e-8 * abs(lam), (kind, lam, nearest)
+        assert abs(nearest - predicted) <= round_off, (kind, lam, nearest)
 
 
 @pytest.mark.parametrize("key", ["longitudinal_stiffness", "vertical_stiffness"])
@@ -82,6 +86,8 @@ def test_torsional_damping_coefficient_is_b_omega_over_2(default_model, speed):
     torsion = [(lam, d) for lam, d, k in zip(mode_set.eigenvalues, mode_set.damping_ratio,
                                              mode_set.kinds) if k == "torsional"]
     assert torsion, mode_set.kinds
+    # Exact for one DOF: what remains is Arnoldi's error in alpha = -d*|lambda|, measured
+    # 1.7e-11 of it (7e-13 of |lambda|) at most on five BLAS kernels.
     for lam, d in torsion:
         assert abs(d - b * abs(lam) / 2) <= 1e-10 * d
 
@@ -109,6 +115,8 @@ def test_rotating_damping_threshold_is_the_forward_critical_speed(default_model,
     alpha = [first_forward(default_matrices, default_model, w, "rotating").real
              for w in (0.99 * critical, critical, 1.01 * critical)]
     assert alpha[0] < 0 < alpha[2]
+    # alpha changes by 0.022 1/s per rad/s here: 1e-8*W places its zero within 5e-7 of W;
+    # brentq's 1e-9 rad/s and Arnoldi's round-off in alpha (measured 8e-9 1/s) are below.
     assert abs(alpha[1]) < 1e-8 * critical
 
 
@@ -136,6 +144,8 @@ def test_dense_and_arnoldi_agree(both_solvers):
     dense, arnoldi = both_solvers
     assert dense.kinds == arnoldi.kinds
     scale = np.maximum(np.abs(dense.eigenvalues), 1.0)
+    # Dense: a few eps*rho (rho = 5.7e8 1/s with the damping), 6e-10 of the lowest
+    # |lambda|; Arnoldi's error grows with |lambda - shift|: measured 1.2e-9 at most.
     assert np.max(np.abs(arnoldi.eigenvalues - dense.eigenvalues) / scale) < 1e-8
 
 
@@ -143,7 +153,9 @@ def test_dense_and_arnoldi_find_the_same_shapes(both_solvers):
     dense, arnoldi = both_solvers
     for x, y, kind in zip(dense.shapes.T, arnoldi.shapes.T, dense.kinds):
         mac = abs(np.vdot(x, y)) ** 2 / (np.vdot(x, x).real * np.vdot(y, y).real)
-        assert mac > 1 - 1e-8, kind
+        # 1 - MAC is the squared angle between the shapes, (eps*rho/gap)^2: measured 2e-14
+        # at most; 1e-12 still sees an angle of 1e-6 (the old 1e-8: only 1e-4).
+        assert mac > 1 - 1e-12, kind
 
 
 def test_a_mode_does_not_depend_on_how_many_are_asked_for(default_model, default_matrices):
@@ -152,6 +164,8 @@ def test_a_mode_does_not_depend_on_how_many_are_asked_for(default_model, default
     system = system_at(default_matrices, 0.0, damping_spec(default_model))
     fewer, more = modes(system, 8, DENSE), modes(system, 9, DENSE)
     assert fewer.kinds == more.kinds[:8] and fewer.kinds[-2:] == ("axial", "forward")
+    # One dense solution, the cut pair circularised whole either way: equal to the bit
+    # (measured); 1e-9 of the unit largest entry allows a reordered sum, not a mixed pair.
     np.testing.assert_allclose(fewer.shapes, more.shapes[:, :8], atol=1e-9)
 
 
@@ -160,10 +174,11 @@ def test_modes_are_ordered_by_magnitude_one_of_each_pair(both_solvers):
     lam = dense.eigenvalues
     assert len(dense) == 8
     assert np.all(np.diff(np.abs(lam)) >= 0) and np.all(lam.imag >= 0)
-    np.testing.assert_allclose(dense.frequency_hz, lam.imag / (2 * np.pi))
+    # The definitions themselves, one or two flops: a few eps.
+    np.testing.assert_allclose(dense.frequency_hz, lam.imag / (2 * np.pi), rtol=1e-15)
     nonzero = lam != 0
     np.testing.assert_allclose(dense.damping_ratio[nonzero],
-                               -lam.real[nonzero] / np.abs(lam[nonzero]))
+                               -lam.real[nonzero] / np.abs(lam[nonzero]), rtol=1e-15)
 
 
 def _spin_spring(system, stiffness: float, node: int = 10):
@@ -192,9 +207,11 @@ def test_a_slowly_growing_real_mode_is_not_taken_for_the_rigid_spin(default_mode
     assert "rigid" not in found.kinds
     growing = found.eigenvalues[found.eigenvalues.real > 0]
     assert len(growing) == 1 and growing[0].imag == 0
-    # The pair +-sqrt(k/I) is nearly defective: round-off in the state matrix (norm 6e8)
-    # moves lambda^2 by about 1e-6 1/s^2 (the unperturbed spin's pair splits by 4e-4).
-    assert abs(growing[0].real ** 2 - rate**2) < 2e-6
+    # The pair +-sqrt(k/I) is nearly defective: round-off in the state matrix moves
+    # lambda^2 by c*eps*rho (rho = 5.7e8 1/s), c measured up to 8 on five BLAS kernels
+    # (the old 2e-6 was 16); the unperturbed spin's pair splits by 2*sqrt(c*eps*rho) alike.
+    rho = np.abs(sla.eigvals(state_matrix(diverging))).max()
+    assert abs(growing[0].real ** 2 - rate**2) < 30 * np.finfo(float).eps * rho
     # And the free spin of the model itself is one exact rigid mode.
     plain = modes(system, 4, DENSE)
     assert plain.kinds[0] == "rigid" and plain.eigenvalues[0] == 0
