@@ -30,6 +30,8 @@ def rotating_sweep(model, matrices):
 def test_branches_are_continuous(rotating_sweep):
     # Consecutive shapes of every tracked branch are nearly the same mode, and the
     # frequencies change by far less than the gap between neighbouring branches.
+    # Measured: MAC 0.99992 at least (a branch swapped for another has MAC near 0), and
+    # 1.2 Hz the steepest step (20 rad/s); the nearest other branch is 12 Hz away at rest.
     assert rotating_sweep.mac.min() > 0.99
     jumps = np.abs(np.diff(rotating_sweep.frequency_hz, axis=0)).max()
     assert jumps < 2.0
@@ -40,7 +42,9 @@ def test_gyroscopic_split_of_first_lateral_pair(rotating_sweep):
     forward = kinds.index("forward")
     backward = kinds.index("backward")
     f = rotating_sweep.frequency_hz
-    # Equal at rest, forward rising and backward falling with speed.
+    # Equal at rest, forward rising and backward falling with speed.  Round-off splits a
+    # double eigenvalue by up to n*eps*rho, 2.5e-7 of this pair (n = 648, rho = 5.7e8 1/s
+    # with the damping); measured 9e-11.
     assert f[0, forward] == pytest.approx(f[0, backward], rel=1e-6)
     assert np.all(np.diff(f[:, forward]) > 0)
     assert np.all(np.diff(f[:, backward]) < 0)
@@ -54,7 +58,8 @@ def test_critical_speed_lies_on_the_1x_line(model, matrices, rotating_sweep):
     found = modes(system_at(matrices, c.speed, damping_spec(model, "rotating")), 8)
     f_forward = [f for f, k in zip(found.frequency_hz, found.kinds) if k == "forward"]
     one_x = c.speed / (2 * np.pi)
-    assert min(abs(f - one_x) for f in f_forward) / one_x < 2e-3
+    # Linear interpolation on the 20 rad/s grid: curvature times step^2, measured 5.5e-6.
+    assert min(abs(f - one_x) for f in f_forward) / one_x < 1e-4
 
 
 def test_rotating_damping_threshold_is_the_first_forward_critical_speed(model, matrices,
@@ -65,7 +70,8 @@ def test_rotating_damping_threshold_is_the_first_forward_critical_speed(model, m
     threshold = stability_threshold(matrices, damping_spec(model, "rotating"), model.speed_max)
     first_forward = next(c for c in critical_speeds(rotating_sweep) if c.kind == "forward")
     assert threshold is not None
-    assert threshold == pytest.approx(first_forward.speed, rel=2e-3)
+    # The crossing's interpolation error (7.8e-6, the threshold is 3e-8 off the true one).
+    assert threshold == pytest.approx(first_forward.speed, rel=1e-4)
     below = modes(system_at(matrices, 0.98 * threshold, damping_spec(model, "rotating")), 8)
     above = modes(system_at(matrices, 1.02 * threshold, damping_spec(model, "rotating")), 8)
     assert below.eigenvalues.real.max() <= 0 < above.eigenvalues.real.max()
@@ -79,7 +85,8 @@ def test_stationary_damping_has_no_threshold(model, matrices):
 def test_mac_of_circular_modes():
     forward = np.array([[1.0], [-1j]])
     backward = np.array([[1.0], [1j]])
-    assert mac_matrix(forward, forward)[0, 0] == pytest.approx(1.0)
+    # Two-entry vectors of 0, +-1, +-1j: a few exact flops.
+    assert mac_matrix(forward, forward)[0, 0] == pytest.approx(1.0, rel=1e-15)
     assert mac_matrix(forward, backward)[0, 0] == pytest.approx(0.0, abs=1e-15)
 
 
@@ -109,6 +116,7 @@ def test_stability_scan_finds_a_window_narrower_than_its_grid():
     scan = scan_stability(eigenvalues, 700.0, ScanOptions(grid=41, xtol=1e-9))
     # The edge where alpha = growth_tolerance * |lambda| = 3e-7 1/s, not 0.
     edge = 341.0 - 4.0 * np.sqrt(np.log(0.3 / (0.05 + 1e-9 * 2 * np.pi * 50.0)))
+    # Brent's method to xtol = 1e-9 of the bracket's upper end (350 rad/s).
     assert scan.threshold == pytest.approx(edge, rel=1e-8)
     assert scan.grid_step == 17.5 and scan.resolution < 17.5 / 4
 

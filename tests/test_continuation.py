@@ -23,20 +23,23 @@ SPEEDS = np.linspace(0.0, 700.0, 15)
 
 
 def dense_nearest(matrices, speed, damping, frame, values):
-    """For each tracked value, the nearest eigenvalue of a dense solution."""
+    """For each tracked value, the nearest eigenvalue of a dense solution; and ``rho``
+    [1/s], the spectral radius of the state matrix solved."""
     everything = sla.eigvals(state_matrix(system_at(matrices, speed, damping, frame)))
-    return everything[np.argmin(np.abs(everything[None, :] - values[:, None]), axis=1)]
+    nearest = everything[np.argmin(np.abs(everything[None, :] - values[:, None]), axis=1)]
+    return nearest, np.abs(everything).max()
 
 
-def assert_dense(campbell, matrices, damping, frame="inertial", rtol=1e-8):
-    """Every tracked value within ``rtol`` of the dense one, relative to ``|lambda|``
-    (to ``|lambda| + W`` in the rotating frame, whose eigenvalues are the fixed-frame
-    ones shifted by -+iW, with their accuracy)."""
+def assert_dense(campbell, matrices, damping, frame="inertial"):
+    """Every tracked value within ``100*eps*rho`` of the dense one: Newton converges to
+    the full model's eigenvalue at round-off, and the dense solution is off by a few
+    ``eps*rho`` (measured 3.4 on five BLAS kernels; the old ``1e-8*|lambda|`` allowed 16
+    for the slowest branch, 200 1/s, with ``rho`` = 5.7e8 1/s of the damped model)."""
     for speed, values in zip(campbell.speeds, campbell.eigenvalues):
         elastic = values[values != 0]
-        nearest = dense_nearest(matrices, speed, damping, frame, elastic)
-        scale = np.abs(elastic) + (abs(speed) if frame == "rotating" else 0.0)
-        assert np.all(np.abs(elastic - nearest) <= rtol * scale), f"at {speed} rad/s"
+        nearest, rho = dense_nearest(matrices, speed, damping, frame, elastic)
+        round_off = 100 * np.finfo(float).eps * rho
+        assert np.all(np.abs(elastic - nearest) <= round_off), f"at {speed} rad/s"
 
 
 @pytest.mark.parametrize("frame", ["inertial", "rotating"])
@@ -49,6 +52,7 @@ def test_speed_terms_are_system_at(default_model, default_matrices, frame, readi
         C = (terms.C0 + speed * terms.C1).toarray()
         K = (terms.K0 + speed * terms.K1 + speed**2 * terms.K2).toarray()
         for got, want in ((C, system.C.toarray()), (K, system.K.toarray())):
+            # At most three terms an entry: a few eps of the largest (measured 0.5 eps).
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * np.abs(want).max())
 
 
@@ -67,7 +71,10 @@ def test_continued_branches_are_the_solved_and_matched_ones(default_model, defau
     solved = sweep(default_matrices, SPEEDS, damping_spec(default_model, "model"),
                    options=SweepOptions(method="solve"))
     assert solved.kinds == continued.kinds
+    # The solved sweep is Arnoldi's, whose error grows with |lambda - shift|: measured
+    # 3.7e-9 relative at most (the continued values are within 3.4 eps*rho of dense ones).
     np.testing.assert_allclose(continued.eigenvalues, solved.eigenvalues, rtol=1e-7)
+    # 50 rad/s steps: MAC 0.9995 at least (measured); a lost branch has MAC near 0.
     assert continued.mac.min() > 0.99
 
 
@@ -110,6 +117,7 @@ def test_a_coarse_grid_ends_on_the_same_branches(default_model, default_matrices
                                ContinuationOptions(min_mac=min_mac))
     assert (result.halvings > 0) == halved
     assert result.mac.min() >= min_mac
+    # Both converged by Newton on the same model: equal to its floor, measured 1.4e-10.
     np.testing.assert_allclose(result.eigenvalues[-1], continued.eigenvalues[-1], rtol=1e-8)
 
 
