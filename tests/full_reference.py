@@ -50,6 +50,7 @@ AXES = ("x", "y", "z")
 
 def _node(nodes: np.ndarray, position: float) -> int:
     i = int(np.argmin(np.abs(nodes - position)))
+    # Nodes by arithmetic on lengths, 1e-15 m off; the elements are centimetres long.
     assert abs(nodes[i] - position) < 1e-9, f"no mesh node at x = {position} m"
     return i
 

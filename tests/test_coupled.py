@@ -55,6 +55,8 @@ def test_free_wheelset_has_five_rigid_body_modes(coarse):
     eigenvalues; every elastic mode is damped."""
     lam = coupled.free_wheelset(coarse, 0.0).eigenvalues()
     scale = np.abs(lam).max()
+    # The Jordan pairs of zeros split to +-sqrt(round-off): 7e-11 of the spectral radius
+    # at most (measured); the slowest elastic mode is at 1.0e-6 of it.
     assert np.sum(np.abs(lam) < 1e-7 * scale) == 10  # five double zeros
     assert np.all(lam[np.abs(lam) >= 1e-7 * scale].real < 0)
 
@@ -88,12 +90,17 @@ def test_closed_loop_eigenvalues_equal_the_assembled_pencil(coarse, omega):
     A = np.block([[np.zeros((n, n)), np.eye(n)],
                   [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
     full = np.linalg.eigvals(A)
+    # Two dense solutions of differently formed 264-state matrices: up to n*eps*rho apart
+    # (rho = 3.9e8 1/s); measured 42 eps*rho for the slowest mode, 127 1/s, where the old
+    # 1e-7 relative allowed 150.  Both halves of the plane: round-off turns some double
+    # real roots of the cluster near -1/b into pairs of +-1e-10j, on some BLAS builds.
+    round_off = len(A) * np.finfo(float).eps * np.abs(full).max()
     # the full pencil keeps the free spin (a double zero) that the loop takes out
     full = full[np.abs(full) > 1.0]  # the loop's slowest mode is near 100 1/s
-    low = np.sort_complex(lam[(np.abs(lam) < 2e4) & (lam.imag >= 0)])
-    ref = np.sort_complex(full[(np.abs(full) < 2e4) & (full.imag >= 0)])
+    low = np.sort_complex(lam[np.abs(lam) < 2e4])
+    ref = np.sort_complex(full[np.abs(full) < 2e4])
     assert len(low) == len(ref)
-    np.testing.assert_allclose(low, ref, rtol=1e-7)
+    np.testing.assert_allclose(low, ref, rtol=0, atol=round_off)
 
 
 def test_static_equilibrium_and_rigid_estimate(coarse):
@@ -119,7 +126,7 @@ def test_static_equilibrium_and_rigid_estimate(coarse):
     rigid = delta * kc / (kc + ks)
     for b in loop.suspensions:
         assert out[f"d_{b}_z"] == pytest.approx(rigid, rel=1e-2)
-        assert out[f"{b}.F_z"] == pytest.approx(-ks * out[f"d_{b}_z"], rel=1e-12)
+        assert out[f"{b}.F_z"] == pytest.approx(-ks * out[f"d_{b}_z"], rel=1e-12)  # 1 flop
 
 
 def test_exact_response_matches_an_independent_integration(coarse):
@@ -156,11 +163,13 @@ def test_exact_response_matches_an_independent_integration(coarse):
         for i, height in enumerate((params.pulse_x, params.pulse_y, params.pulse_z)):
             rail[:, first + 6 * j + i] = np.where(inside, height * np.sin(w * t) ** 2, 0)
             rail[:, first + 6 * j + 3 + i] = np.where(inside, height * w * np.sin(2 * w * t), 0)
+    # The same formulas evaluated apart: measured 1.1 eps of the peak.
     np.testing.assert_allclose(u, rail, atol=1e-12 * np.abs(rail).max())
     _, y_lsim, _ = signal.lsim((s.A, s.B, s.C, s.D), rail, t, interp=True)
     peak = np.abs(y).max(axis=0)
     rows = peak > 0
     err = np.abs(y_lsim - y)[:, rows].max(axis=0) / peak[rows]
+    # lsim's interpolation error, second order in dt: measured 1.2e-5 (2.9e-6 at dt/2).
     assert err.max() < 1e-4
 
 
@@ -182,8 +191,10 @@ def test_random_profile_variance_is_the_spectrum_integral():
     coarse_profile = track.random_profile(A, (lmin, lmax), 64, seed=5)
     s = np.linspace(0.0, 20000.0, 200001)  # many periods of the longest wavelength
     sampled = np.var(coarse_profile.at(s))
+    # The harmonics' cross terms average out over L = 20 km to about 1/(dk*L) = 5e-4 (dk =
+    # 0.095 rad/m, the closest pair): measured 3e-5 (2.5e-4 at most over six seeds).
     assert sampled == pytest.approx(0.5 * np.sum(np.square(coarse_profile.amplitudes)),
-                                    rel=0.02)
+                                    rel=2e-3)
 
 
 def test_random_profile_is_seeded():
@@ -217,6 +228,7 @@ def test_rail_starts_at_zero_and_its_rate_is_the_derivative():
 ], ids=["rail-up", "wheel-down", "lateral", "damper", "rail-rate", "longitudinal"])
 def test_contact_force_signs(d, v, rail, rail_rate, expected):
     law = track.SpringDamper((0.0, 1e8, 1e9), (0.0, 4e4, 1e5))
+    # A few flops on forces of 1e3 N: round-off 1e-13 N.
     np.testing.assert_allclose(track.contact_force(law, d, v, rail, rail_rate), expected,
                                atol=1e-9)
 
@@ -224,11 +236,12 @@ def test_contact_force_signs(d, v, rail, rail_rate, expected):
 def test_suspension_force_holds_the_axle_back():
     law = track.suspension_law(SUSPENSION)
     f = track.suspension_force(law, [1e-3, -1e-3, 2e-3], [0.0, 0.0, 0.1])
-    np.testing.assert_allclose(f, [-1e4, 5e3, -2.4e3 - 1e3])
+    # A few flops: some eps (the default rtol, 1e-7, is loose but cannot hide a sign).
+    np.testing.assert_allclose(f, [-1e4, 5e3, -2.4e3 - 1e3], rtol=1e-14)
     # a frame moved with the journal carries it: no force
     f = track.suspension_force(law, [1e-3, -1e-3, 2e-3], [0.1, 0.0, 0.1],
                                [1e-3, -1e-3, 2e-3], [0.1, 0.0, 0.1])
-    np.testing.assert_allclose(f, [0.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(f, [0.0, 0.0, 0.0], atol=1e-12)  # differences of equal terms
 
 
 def test_travel_speed_convention():
@@ -277,6 +290,7 @@ def test_implied_system_converges_to_the_loop_at_first_order(coarse):
         k = wheelset.output_index("d_left_wheel_z")
         errors.append(np.abs(traj.outputs[:, k] - y[:, k]).max() / np.abs(y[:, k]).max())
     order = np.polyfit(np.log(steps), np.log(errors), 1)[0]
+    # Measured 1.004: the second-order remainder is 0.4 % of the error at these steps.
     assert 0.9 < order < 1.1, (errors, order)
 
 
@@ -292,6 +306,8 @@ def test_single_mass_stability_limit():
     for c in (2e4, 1e5):
         for m in (200.0, 400.0, 2000.0):
             h = single_mass_stable_step(k, c, m)
+            # The first order's error grows as (omega*h)^2: 1.5 % at omega*h = 0.15 (c =
+            # 1e5, m = 200; measured), 7e-5 at 0.009; the bisection's rtol is 1e-4.
             assert h == pytest.approx(delay_limit(k, c), rel=0.03), (c, m)
             assert single_mass_radius(k, c, m, 0.95 * h) < 1.0 < \
                 single_mass_radius(k, c, m, 1.05 * h)

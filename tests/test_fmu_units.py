@@ -26,6 +26,7 @@ def oscillator(alpha=-2.0, beta=30.0, spin=0.5):
 
 def test_zoh_is_exact_for_a_scalar_system():
     Ad, Bd = zoh(np.array([[-3.0]]), np.array([[3.0]]), 0.2)
+    # expm of a 2x2 augmented matrix: a few eps (measured 1 eps; 1e-14 is 45).
     assert Ad[0, 0] == pytest.approx(np.exp(-0.6), rel=1e-14)
     assert Bd[0, 0] == pytest.approx(1.0 - np.exp(-0.6), rel=1e-14)
 
@@ -35,6 +36,8 @@ def test_zoh_step_reproduces_the_eigenvalues():
     A = A0 + 40.0 * A1
     Ad, _ = zoh(A, B, 1e-3)
     found = np.sort_complex(np.log(np.linalg.eigvals(Ad)) / 1e-3)
+    # Round-off eps/h = 2e-13 1/s in log(eig(Ad))/h, 4e-15 of |lambda| (measured 4e-16);
+    # a first-order step would be off by |lambda|*h/2 = 2.5e-2.
     np.testing.assert_allclose(found, np.sort_complex(np.linalg.eigvals(A)), rtol=1e-12)
 
 
@@ -79,6 +82,8 @@ def test_run_up_in_steps_converges_to_the_continuous_ramp():
             x = stepper.step(x, np.zeros(1), speed=ramp * (k + 0.5) * h, h=h)
         errors.append(np.linalg.norm(x - exact))
     rate = np.polyfit(np.log([100, 200, 400]), np.log(errors), 1)[0]
+    # Measured -2.0003; the reference's own error (solve_ivp to rtol 1e-12: 8e-13 from a
+    # tighter solution) is far below the smallest of the errors, 3.8e-6.
     assert -2.2 < rate < -1.8
 
 
@@ -95,6 +100,8 @@ def test_era_identifies_decaying_and_growing_poles_from_several_outputs():
     found = era(y, dt)
     assert found.order == 6
     upper = found.poles[found.poles.imag > 0]
+    # Noise-free data: only ERA's round-off, eps/dt times the Hankel matrix's condition,
+    # is left (measured 1.6e-14 of the poles, 5.8e-13 of the response's peak).
     np.testing.assert_allclose(np.sort_complex(upper), np.sort_complex(poles), rtol=1e-9)
     np.testing.assert_allclose(found.response(k), y, atol=1e-9 * np.abs(y).max())
 

@@ -58,7 +58,7 @@ def problems_of(data: dict) -> tuple[str, ...]:
 
 def test_the_valid_model_parses():
     model = parse_model(copy.deepcopy(VALID))
-    assert model.length == pytest.approx(1.0)
+    assert model.length == pytest.approx(1.0, abs=1e-12)  # a sum of two lengths: 1e-16 m
     assert [d.name for d in model.disks] == ["wheel"]
     assert model.disks[0].is_wheel
     assert model.bearings[1].axial_stiffness == 0.0  # optional, defaults to a radial bearing
@@ -226,7 +226,7 @@ def test_load_model_names_the_file_in_validation_errors(tmp_path):
 def test_the_default_model_is_the_papers_wheelset(default_model):
     m = default_model
     assert m.name == "ru1sh"
-    assert m.length == pytest.approx(2.216, abs=1e-12)
+    assert m.length == pytest.approx(2.216, abs=1e-12)  # a sum of the sections': 4e-16 m
     assert [d.position for d in m.disks] == [0.396, 1.820]
     assert all((d.mass, d.polar_inertia, d.diametral_inertia) == (364.57, 54.69, 27.88)
                for d in m.disks)
@@ -247,12 +247,17 @@ def test_the_mesh_rule(default_model):
     bounds = np.concatenate([[0.0], np.cumsum([s.length for s in m.sections])])
     keys = np.unique(np.round(np.concatenate(
         [bounds, [d.position for d in m.disks], [b.position for b in m.bearings]]), 12))
+    # Nodes by arithmetic on lengths: 4e-16 m off (measured); the closest keys are 15 mm apart.
     on_key = [np.flatnonzero(np.isclose(mesh.nodes, x, atol=1e-9)) for x in keys]
     assert all(len(i) == 1 for i in on_key)
     first = [int(i[0]) for i in on_key]
     for a, b, i, j in zip(keys[:-1], keys[1:], first[:-1], first[1:]):
+        # A quotient's round-off (1e-16) must not add an element to a whole number of them.
         assert j - i == math.ceil((b - a) / m.max_element_length - 1e-12)
-        np.testing.assert_allclose(np.diff(mesh.nodes[i:j + 1]), (b - a) / (j - i))
-    assert [mesh.nodes[n] for n in mesh.disk_nodes] == pytest.approx([0.396, 1.820])
-    assert [mesh.nodes[n] for n in mesh.bearing_nodes] == pytest.approx([0.088, 2.128])
+        # Differences of node positions near 2 m: 4e-16 m of 4e-2 m (measured 1e-14).
+        np.testing.assert_allclose(np.diff(mesh.nodes[i:j + 1]), (b - a) / (j - i), rtol=1e-12)
+    # The key points themselves (measured exact).
+    assert [mesh.nodes[n] for n in mesh.disk_nodes] == pytest.approx([0.396, 1.820], abs=1e-12)
+    assert [mesh.nodes[n] for n in mesh.bearing_nodes] == pytest.approx([0.088, 2.128],
+                                                                          abs=1e-12)
     assert mesh.lengths.max() <= m.max_element_length

@@ -70,18 +70,21 @@ def test_eigenvalues_converge_as_modes_are_added(model, matrices):
         errors.append(nearest_error(whirl, r.reduced.eigenvalues(speed)).max())
     rate = np.polyfit(np.log(pairs), np.log(errors), 1)[0]
     assert np.all(np.diff(errors) < 0), errors
-    assert rate < -2.0, f"observed rate {rate:.2f} (errors {errors})"
-    # the augmentation vectors restore the gyroscopic coupling of the omitted modes
+    assert rate < -2.0, f"observed rate {rate:.2f} (errors {errors})"  # measured -3.85
+    # the augmentation vectors restore the gyroscopic coupling of the omitted modes: the
+    # truncation error left is 5.1e-8 (measured), round-off eps*rho/|lambda| is 4e-10
     r = reduce_model(model, ReductionOptions(modes=2), matrices)
     assert nearest_error(whirl, r.reduced.eigenvalues(speed)).max() < 1e-6
 
 
 def test_static_correction_makes_static_gain_exact(model, matrices, reduction):
     exact = full_static_gain(reduction)
+    # The report's static target; the correction vectors are the full model's static
+    # solutions, so what is left is the projection's round-off (measured 2.8e-10).
     assert gain_error(exact, reduction.reduced.static_gain()) < 1e-8
     without = reduce_model(model, ReductionOptions(**MODAL_ONLY), matrices)
     error = gain_error(exact, without.reduced.static_gain())
-    assert error > 1e-4, "modal truncation alone should miss the static gain visibly"
+    assert error > 1e-4, "modal truncation alone should miss the static gain visibly"  # 0.70
 
 
 def test_reciprocity_at_rest_without_damping():
@@ -100,6 +103,8 @@ def test_reciprocity_at_rest_without_damping():
               full_frequency_response(r, 0.0, [0.0, 30.0, 120.0])):
         block = H[:, d, :][:, :, u]
         scale = np.abs(block).max()
+        # Symmetric in exact arithmetic; the full model's solve leaves eps times K's
+        # condition on the elastic motions (8.5e7) at most: measured 1.4e-12 of the peak.
         np.testing.assert_allclose(block, np.swapaxes(block, 1, 2), atol=1e-10 * scale)
 
 
@@ -108,6 +113,7 @@ def test_gyroscopic_split_matches_full(model, matrices, reduction):
     full, kinds = full_modes(model, matrices, speed)
     lam = reduction.reduced.eigenvalues(speed)
     whirl = np.isin(kinds, ("forward", "backward"))
+    # Truncation error measured 6.6e-8; round-off eps*rho/|lambda| is 4e-10.
     assert nearest_error(full[whirl][:4], lam).max() < 1e-6
     fw, bw = full[kinds == "forward"][0], full[kinds == "backward"][0]
     assert fw.imag > bw.imag  # the gyroscopic split: forward stiffens, backward softens
@@ -119,7 +125,9 @@ def test_stability_threshold_matches_full(model, matrices, reduction):
                                scan)
     reduced = reduced_stability_threshold(reduction.reduced, model.speed_max, scan)
     assert full is not None and reduced is not None
-    assert abs(reduced - full) / full < 1e-4
+    # Each threshold to Brent's xtol, 1e-6 of its bracket's upper end (700 rad/s at most:
+    # 1.6e-6 of the 454 rad/s threshold); the truncation error is 3e-8 (measured).
+    assert abs(reduced - full) / full < 5e-6
 
 
 def test_rigid_body_modes(model, matrices):
@@ -130,6 +138,7 @@ def test_rigid_body_modes(model, matrices):
     free = parse_model(coarse(bearings=bearings))
     assert rigid_body_modes(assemble(free)).shape[1] == 2  # spin and axial translation
     r = reduce_model(free)
+    # As in the static-correction test: the report's target, measured 8.6e-11.
     assert gain_error(full_static_gain(r), r.reduced.static_gain()) < 1e-8
 
 
@@ -138,6 +147,8 @@ def test_inertia_relief_measures_twist_from_the_mean_spin(matrices, reduction):
     (a net torque) twists the left wheel forward and the right one back from the mean."""
     basis = reduction.basis
     overlap = basis.rigid.T @ (matrices.M @ basis.vectors)
+    # Projecting the spin out cancels a vector's rigid part: round-off of eps times the
+    # cancelled part, measured 1.5e-12 of the largest entry.
     assert np.abs(overlap).max() < 1e-10 * np.abs(basis.vectors).max()
     red = reduction.reduced
     gain = red.static_gain()[:, red.input_index("F_left_wheel_x")]
@@ -155,6 +166,7 @@ def test_inertia_relief_measures_twist_from_the_mean_spin(matrices, reduction):
 def test_contact_kinematics(dofs, expected):
     q = np.zeros(6)
     q[dofs[0]] = dofs[1]
+    # One product an entry: an ulp of 1e-3 is 2e-19.
     np.testing.assert_allclose(contact_kinematics(0.5, 0.1) @ q, expected, atol=1e-15)
 
 
@@ -275,7 +287,7 @@ def test_free_rigid_wheelset_nutates_at_the_inertia_ratio(default_data):
     stiffening = np.array([10.0, 100.0, 1000.0])  # beyond 1e4 round-off takes over
     errors = [_nutation_error(default_data, s) for s in stiffening]
     rate = np.polyfit(np.log(stiffening), np.log(errors), 1)[0]
-    assert rate == pytest.approx(-1.0, abs=0.02)
+    assert rate == pytest.approx(-1.0, abs=0.02)  # measured -1.004: the 1/E^2 term
     assert errors[-1] < 1e-4  # measured 5.1e-5; 4.6e-2 with the real axle
 
 
@@ -284,6 +296,7 @@ def test_free_variant_meets_the_report_targets(free_reduction):
 
     report = truncation_error(free_reduction)
     assert report.supports == "free" and not report.missed
+    # The report's targets (measured 1.5e-4, 9.4e-5 and 3.2e-11).
     assert report.eigen_error < 1e-3 and report.response_error.max() < 1e-2
     assert report.static_error < 1e-8
     assert any(m.kind == "forward" and abs(m.full) < 2 * np.pi * 25 and m.checked

@@ -17,7 +17,7 @@ import warnings
 import numpy as np
 import pytest
 
-from conftest import DENSE
+from conftest import DENSE, spectral_radius
 from wheelset.assembly import assemble, damping_spec, system_at
 from wheelset.eigen import modes
 from wheelset.model import parse_model
@@ -80,6 +80,7 @@ def test_assembled_matrices_equal_rosss(both, name):
     order = ours_in_ross_order(len(matrices.mesh.nodes))
     ours = getattr(matrices, name).toarray()
     assert ross.shape == ours.shape
+    # The same closed forms assembled apart: measured 0.7 eps of the largest entry.
     np.testing.assert_allclose(ours, ross[np.ix_(order, order)], rtol=0,
                                atol=1e-12 * np.abs(ours).max())
 
@@ -100,9 +101,14 @@ def test_eigenvalues_equal_rosss_at_rest_and_at_top_speed(both, timoshenko_model
         warnings.simplefilter("ignore")
         theirs = elastic(rotor.run_modal(speed, sparse=False).evalues)
     nearest = theirs[np.argmin(np.abs(theirs[None, :] - ours[:, None]), axis=1)]
-    np.testing.assert_allclose(ours.imag, nearest.imag, rtol=1e-8)
-    assert np.abs(ours.real - nearest.real).max() < 1e-8 * np.abs(ours).max()
-    # Each pair whole: as many of ours as of ROSS's in the band compared.
+    # Two dense solutions of the same matrices, each off by a few eps*rho (rho = 1.6e6
+    # 1/s): measured 12 apart on five BLAS kernels.  The old 1e-8 relative (5700 eps*rho
+    # for the lowest mode, 5e5 for the real parts) could not see a 1e-9 change of E.
+    round_off = 100 * np.finfo(float).eps * spectral_radius(timoshenko_model)
+    np.testing.assert_allclose(ours.imag, nearest.imag, rtol=0, atol=round_off)
+    assert np.abs(ours.real - nearest.real).max() < round_off
+    # Each pair whole: as many of ours as of ROSS's in the band compared (ROSS's top
+    # value is ours to round-off, 4e-14 relative; the next one is 9.6 % higher).
     band = np.abs(ours).max() * (1 + 1e-9)
     assert np.count_nonzero(np.abs(theirs) <= band) == len(ours)
 
@@ -122,4 +128,6 @@ def test_stationary_damping_equals_rosss_proportional_shaft_damping(timoshenko_m
                  COMPARED + 1, DENSE).eigenvalues
     ours = elastic(ours)[:COMPARED]
     nearest = theirs[np.argmin(np.abs(theirs[None, :] - ours[:, None]), axis=1)]
+    # 1e-8 relative is 110 eps*rho for the lowest mode (rho = 8e7 1/s with the damping):
+    # two dense solutions, measured 4 eps*rho apart.
     np.testing.assert_allclose(ours, nearest, rtol=1e-8)

@@ -30,6 +30,7 @@ def exact(A0, A1, B, speed, h):
 
 def test_chebyshev_weights_are_cosines():
     theta = 0.7
+    # The three-term recurrence to degree 6: some degree^2 eps at worst (measured 0.6 eps).
     np.testing.assert_allclose(chebyshev_weights(6, np.cos(theta)),
                                np.cos(np.arange(7) * theta), rtol=1e-13)
 
@@ -39,13 +40,16 @@ def test_table_error_converges_spectrally_with_degree():
     speeds = np.linspace(-100.0, 100.0, 41)
     errors = [SpeedTable.fit(A0, A1, B, 0.01, 100.0, d).error(A0, A1, B, speeds)
               for d in (2, 4, 6)]
+    # Measured 9.3e-7, 4.4e-12, 2.6e-15: the truncation falls 2e5-fold per two degrees, so
+    # degree 6 is at the round-off of expm, a few eps of the unit-sized step matrix.
     assert errors[0] > 1e3 * errors[2] and errors[1] > 10 * errors[2]
-    assert errors[2] < 1e-9
+    assert errors[2] < 1e-13
 
 
 def test_table_is_exact_at_its_points_and_meets_the_tolerance_between():
     A0, A1, B = oscillator()
     table, error = fit_table(A0, A1, B, 0.01, 100.0)
+    # TABLE_TOLERANCE, at the check speeds and between them (measured 2.5e-15).
     assert error <= 1e-12
     for speed in np.random.default_rng(1).uniform(-100.0, 100.0, 25):
         assert table_error(table.matrices(speed), exact(A0, A1, B, speed, 0.01), 2) < 1e-12
@@ -65,6 +69,8 @@ def test_table_stepper_steps_like_the_exact_stepper_and_exactly_outside_the_rang
         speed = -100.0 + k  # a run-up across the range: every step a new speed
         x_t = tabled.step(x_t, np.array([0.5]), speed, 0.01)
         x_p = plain.step(x_p, np.array([0.5]), speed, 0.01)
+    # 200 steps of a table 2.5e-15 from the exact step (measured; its tolerance is 1e-12)
+    # on a decaying oscillator: measured 5e-15; atol for a component near zero (|x| ~ 1e-4).
     np.testing.assert_allclose(x_t, x_p, rtol=1e-11, atol=1e-14)
     assert tabled.discretisations == 0
     tabled.step(x_t, np.array([0.5]), 150.0, 0.01)  # over-speed: exact
@@ -73,6 +79,7 @@ def test_table_stepper_steps_like_the_exact_stepper_and_exactly_outside_the_rang
 
 def test_default_model_table_at_the_default_step(reduced_for_fmu):  # noqa: F811
     check = checked_table(reduced_for_fmu, 1e-4)
+    # TABLE_TOLERANCE, here and at speeds off the check grid.
     assert check.worst_error <= 1e-12 and check.speeds >= 1000
     assert check.table.degree <= 8
     r = reduced_for_fmu

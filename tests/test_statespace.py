@@ -94,6 +94,8 @@ def test_with_damping_rederives_the_model():
                                                  stiffness_coefficient=b))).reduced
     changed = base.with_damping(a, b)
     scale = np.abs(direct.A0).max()
+    # The same arithmetic on the same modal quantities: equal to the bit (measured);
+    # 1e-12 of the largest entry allows a reordered sum.
     np.testing.assert_allclose(changed.A0, direct.A0, atol=1e-12 * scale)
     np.testing.assert_allclose(changed.A1, direct.A1, atol=1e-12 * np.abs(direct.A1).max())
     with pytest.raises(ValueError, match="stiffness_coefficient"):
@@ -106,6 +108,8 @@ def test_discretize_matches_eigenvalues(reduced):
     lam = np.log(np.linalg.eigvals(Ad).astype(complex)) / h
     cont = reduced.eigenvalues(300.0)
     slow = cont[np.abs(cont) < 0.5 * np.pi / h]
+    # Round-off of expm and of eig(Ad), eps/h = 2e-12 1/s times the eigenvalues'
+    # condition, against |lambda| >= 264 1/s: measured 3.7e-13 (Euler's step: 1.3e-2).
     assert max(np.min(np.abs(lam - z)) / abs(z) for z in slow) < 1e-9
 
 
