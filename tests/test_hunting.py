@@ -26,8 +26,10 @@ from wheelset.model import load_model
 
 #: Travel speeds that bracket the default wheelset's critical speed at conicity 0.2
 #: (161 m/s), scanned on a coarser grid: the tests' scans cost a quarter as much.
+#: Brent's method to 1e-9 of the 100 m/s bracket (6e-10 of the speed): the default
+#: 1e-6 (6e-7) is coarser than the differences that the convergence test checks.
 BRACKET = hunting.HuntingOptions(speed_min=100.0, speed_max=200.0,
-                                 scan=ScanOptions(grid=11))
+                                 scan=ScanOptions(grid=11, xtol=1e-9))
 
 
 @pytest.fixture(scope="module")
@@ -63,12 +65,15 @@ def test_low_speed_hunting_frequency_approaches_klingel(model, coarse, variant):
     system = hunting.build_system(coarse if variant == "flexible" else model, contact,
                                   hunting.NO_SUSPENSION, variant)
     geo = system.geometry
+    # Half the distance of two contact points, one subtraction: exact here (measured).
     assert geo.rolling_radius == 0.4785 and geo.semi_distance == pytest.approx(0.79, abs=1e-12)
     wavelength = 2 * math.pi * math.sqrt(0.4785 * 0.79 / conicity)
     speeds = np.array([0.25, 0.5, 1.0])
     errors = np.array([abs(_kinematic_mode(system, v).imag / (2 * math.pi) / (v / wavelength)
                            - 1.0) for v in speeds])
     rate = np.polyfit(np.log(speeds), np.log(errors), 1)[0]
+    # The inertia against the creep forces, ~V^2: 2.5e-7 at 0.25 m/s for the flexible
+    # axle, 3e-9 for the rigid one; rates measured 2.00 and 1.95.
     assert errors[0] < 1e-6, errors
     assert 1.8 < rate < 2.2, (rate, errors)
 
@@ -80,7 +85,7 @@ def test_unsuspended_wheelset_grows_slowly(model):
                                   hunting.NO_SUSPENSION, "rigid")
     growth = np.array([_kinematic_mode(system, v).real for v in (0.5, 1.0)])
     assert np.all(growth > 0)
-    assert 2.7 < math.log2(growth[1] / growth[0]) < 3.3
+    assert 2.7 < math.log2(growth[1] / growth[0]) < 3.3  # measured 3.0000003
 
 
 # --- The classic two-degree-of-freedom wheelset --------------------------------------
@@ -143,13 +148,17 @@ def test_rigid_critical_speed_equals_two_dof_equations(model, conicity):
 
     system = hunting.build_system(model, contact, suspension, "rigid")
     found, _ = hunting.critical_speed(system)
-    assert found == pytest.approx(expected, rel=1e-3)
+    # Brent's xtol, 1e-6 of a bracket up to 335 m/s (2e-6 of the speed), and the
+    # contacts' compliance (1e13 N/m), which the two-DOF equations leave out: 3e-7
+    # (measured, falling as 1/k); the old 1e-3 could not see a 1e-4 error in m or I.
+    assert found == pytest.approx(expected, rel=1e-5)
     # and the hunting frequency at that speed
     lam = np.linalg.eigvals(_two_dof_state_matrix(expected, m, I, contact, suspension, r0,
                                                   a0, b))
     mode = hunting.least_damped_mode(system, found)
     critical = lam[np.argmax(lam.real)]
-    assert mode.frequency_hz == pytest.approx(abs(critical.imag) / (2 * math.pi), rel=1e-3)
+    # As for the speed (measured 1.3e-7).
+    assert mode.frequency_hz == pytest.approx(abs(critical.imag) / (2 * math.pi), rel=1e-5)
 
 
 def test_rigid_lateral_yaw_eigenvalues_equal_two_dof_at_one_speed(model):
@@ -163,6 +172,8 @@ def test_rigid_lateral_yaw_eigenvalues_equal_two_dof_at_one_speed(model):
     expected = expected[expected.imag >= 0]
     found = hunting.modes_at(hunting.build_system(model, contact, suspension, "rigid"),
                              speed, hunting.HuntingOptions(count=12)).eigenvalues
+    # The contacts' compliance (1e13 N/m) moves them by 3.4e-7 and 1.0e-7 (measured:
+    # ten times less at 1e14 N/m); round-off is below 1e-12.
     for lam in expected:
         assert np.min(np.abs(found - lam)) < 1e-6 * abs(lam), (lam, found)
 
@@ -194,11 +205,13 @@ def test_flexibility_lowers_the_critical_speed(critical_speeds):
 
 def test_critical_speed_converges_with_mesh_and_band(critical_speeds):
     full = critical_speeds["flexible"]
-    assert abs(critical_speeds["fine"] - full) < 1e-6 * full
+    # Measured: the mesh 1.1e-8, the bands 1.2e-9 (500 Hz) and 1.3e-9 (70 Hz), each scan
+    # to 6e-10 (BRACKET); the modes alone 3.3e-3 and 3.3e-2.
+    assert abs(critical_speeds["fine"] - full) < 1e-7 * full
     # normal modes alone converge slowly with the band; the static-correction and
     # augmentation vectors carry the quasi-static flexibility at any band
-    assert abs(critical_speeds[500.0] - full) < 1e-7 * full
-    assert abs(critical_speeds[70.0] - full) < 1e-6 * full
+    assert abs(critical_speeds[500.0] - full) < 1e-8 * full
+    assert abs(critical_speeds[70.0] - full) < 1e-8 * full
     modes_only = [abs(critical_speeds[f, "modes"] - full) for f in (70.0, 500.0)]
     assert modes_only[1] < modes_only[0] / 2, modes_only
 
@@ -216,6 +229,7 @@ def test_stiff_axle_gives_the_rigid_critical_speed(model, coarse):
                                          shear_modulus=8.076e10 * factor))
         found, _ = hunting.critical_speed(hunting.build_system(stiff, contact), BRACKET)
         gaps.append(abs(found - rigid) / rigid)
+    # Measured 1.7e-3, 2.4e-4, 2.4e-5 (Brent's resolution: 2e-6 for rigid, 6e-10 here).
     assert gaps[1] < gaps[0] / 5 and gaps[2] < gaps[1] / 5 and gaps[2] < 3e-5, gaps
 
 
@@ -228,6 +242,8 @@ def test_hunting_mode_couples_torsion(coarse, model):
     v = 165.0  # above both critical speeds: the least damped mode is the hunting one
     f, r = hunting.least_damped_mode(flexible, v), hunting.least_damped_mode(rigid, v)
     assert f.lateral == 1 and r.lateral == 1
+    # Measured: torsion 0.053 flexible, exactly 0 rigid (no torsion DOF); the flexible
+    # yaw 7 % below the rigid one.
     assert 0.01 < abs(f.torsion) < 0.2
     assert abs(r.torsion) < 1e-12
     assert abs(f.yaw) == pytest.approx(abs(r.yaw), rel=0.2)
@@ -279,13 +295,16 @@ def test_cli_prints_both_critical_speeds(tmp_path, capsys, coarse):
     text = capsys.readouterr().out
     rigid, _ = hunting.critical_speed(hunting.build_system(coarse, variant="rigid"), BRACKET)
     flexible, _ = hunting.critical_speed(hunting.build_system(coarse), BRACKET)
+    # Printed to 3 decimals (5e-4 m/s), the command's own scan to Brent's xtol (1e-6 of a
+    # bracket up to 199 m/s: 2e-4 m/s).
     for variant, expected in (("rigid", rigid), ("flexible", flexible)):
         printed = re.search(rf"{variant} +critical speed +([0-9.]+) m/s", text)
         assert float(printed.group(1)) == pytest.approx(expected, abs=2e-3), text
     assert (tmp_path / "h.png").stat().st_size > 10_000
     rows = (tmp_path / "h.csv").read_text().splitlines()
     assert rows[1].startswith("0.2,flexible,") and rows[2].startswith("0.2,rigid,")
-    assert float(rows[2].split(",")[3]) == pytest.approx(-rigid / 0.4785)  # omega = -V/r0
+    # omega = -V/r0, to 10 digits; the command's scan to 2e-4 m/s (above): 1.2e-6.
+    assert float(rows[2].split(",")[3]) == pytest.approx(-rigid / 0.4785, rel=3e-6)
 
 
 def test_readme_figures(critical_speeds):
@@ -296,6 +315,7 @@ def test_readme_figures(critical_speeds):
                     r"\(([0-9.]+)\) \| [0-9.]+ \| ([+-][0-9.]+) m/s", readme, re.MULTILINE)
     assert row, "the README has no hunting row for conicity 0.2"
     rigid, flexible = critical_speeds["rigid"], critical_speeds["flexible"]
+    # The README's digits: 3 decimals in m/s (5e-4), 1 in km/h (0.05).
     assert float(row.group(1)) == pytest.approx(rigid, abs=1e-3)
     assert float(row.group(2)) == pytest.approx(rigid * 3.6, abs=0.1)
     assert float(row.group(3)) == pytest.approx(flexible, abs=1e-3)
