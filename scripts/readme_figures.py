@@ -14,7 +14,8 @@ results and a tolerance, stated with its reason: exact text (whitespace aside) f
 figure well-conditioned at its printed precision; order of magnitude and target for
 round-off-level figures, which change with the BLAS build.  The figures are computed by
 groups, one per expensive computation (a reduction, a sweep, an FMU build), run side by
-side in ``--jobs`` processes.
+side in ``--jobs`` processes: about four minutes of computing in all (on a shared
+two-core machine under other work, 6 to 7 minutes with ``--jobs 2``).
 
 Without ``--check`` the README is rewritten (atomically) where a printed figure is
 outside its tolerance of the computed one (``--force``: every figure).  With
@@ -237,7 +238,7 @@ class Group:
     """An expensive computation whose results several figures render."""
 
     name: str
-    seconds: float  #: rough computing time on one core, for the order of the work
+    seconds: float  #: measured computing time [s], roughly: the longest start first
     compute: Callable[["Sources"], SimpleNamespace]
 
 
@@ -303,7 +304,7 @@ ROUND_OFF = "round-off level: moves with the BLAS build"
 # --------------------------------------------------------------------------- paper, FE model
 
 
-@group("paper", 6)
+@group("paper", 5)
 def _paper(sources: Sources) -> SimpleNamespace:
     import scipy.linalg as sla
 
@@ -409,7 +410,7 @@ def _(r):
 # --------------------------------------------------------------------------- Campbell
 
 
-@group("campbell", 8)
+@group("campbell", 4)
 def _campbell(sources: Sources) -> SimpleNamespace:
     from wheelset.assembly import assemble, damping_spec
     from wheelset.campbell import SweepOptions, critical_speeds, sweep, threshold_scan
@@ -469,7 +470,7 @@ def _report(sources: Sources, **options) -> SimpleNamespace:
                            report=truncation_error(reduction))
 
 
-@group("reduction", 25)
+@group("reduction", 30)
 def _reduction(sources: Sources) -> SimpleNamespace:
     return _report(sources)
 
@@ -530,7 +531,7 @@ def _(r):
     return f"{r.reduction.reduced.n_states}"
 
 
-@group("reduction-no-augmentation", 22)
+@group("reduction-no-augmentation", 25)
 def _no_augmentation(sources: Sources) -> SimpleNamespace:
     return _report(sources, augmentation=False)
 
@@ -553,7 +554,7 @@ def _(r):
 # --------------------------------------------------------------------------- free supports
 
 
-@group("free", 20)
+@group("free", 11)
 def _free(sources: Sources) -> SimpleNamespace:
     from wheelset.assembly import assemble, damping_spec, system_at
     from wheelset.eigen import modes
@@ -609,7 +610,7 @@ def _(r):
 # --------------------------------------------------------------------------- the FMU
 
 
-@group("fmu", 25)
+@group("fmu", 27)
 def _fmu(sources: Sources) -> SimpleNamespace:
     """What ``build_fmu.py`` computes, the native FMU compiled for Linux alone (the
     binary that runs here; the other platforms' compile changes no number)."""
@@ -733,7 +734,7 @@ def _free_wheelset(desc, model=None):
                           ReductionOptions(supports="free"))
 
 
-@group("system-stability", 30)
+@group("system-stability", 7)
 def _system_stability(sources: Sources) -> SimpleNamespace:
     from wheelset import coupled, coupling_study, cosim, track
     from wheelset.fmu import reduce_for_fmu
@@ -851,7 +852,7 @@ def _(r):
     return f"`h_max ~ {ratio:.1f} c_z/k_z`"
 
 
-@group("system-accuracy", 25)
+@group("system-accuracy", 31)
 def _system_accuracy(sources: Sources) -> SimpleNamespace:
     """What `wheelset system study` computes for its table (its default steps and
     time)."""
@@ -896,7 +897,7 @@ def _(r):
 # --------------------------------------------------------------------------- hunting
 
 
-@group("hunting", 25)
+@group("hunting", 21)
 def _hunting(sources: Sources) -> SimpleNamespace:
     """What `wheelset hunting MODEL --conicity 0.05 0.2 0.4 --reduced 500` computes."""
     from wheelset import hunting
@@ -967,7 +968,7 @@ def _(r):
     return f"{100 * min(shares):.0f} to {100 * max(shares):.0f} %"
 
 
-@group("hunting-checks", 8)
+@group("hunting-checks", 7)
 def _hunting_checks(sources: Sources) -> SimpleNamespace:
     """Klingel's limit and the rigid limit (the checks of tests/test_hunting.py), the
     geometry and the rigid wheelset's mass."""
@@ -1078,7 +1079,7 @@ def _convergence(sources: Sources, conicity: float, bands) -> SimpleNamespace:
                            bands=band_convergence(model, contact, bands))
 
 
-@group("hunting-convergence", 30)
+@group("hunting-convergence", 32)
 def _hunting_convergence(sources: Sources) -> SimpleNamespace:
     return _convergence(sources, 0.2, (70.0, 200.0, 500.0, 2000.0))
 
@@ -1134,7 +1135,7 @@ def _(r):
     return f"{r.full:.4f} m/s"
 
 
-@group("hunting-convergence-0.4", 30)
+@group("hunting-convergence-0.4", 34)
 def _hunting_convergence_04(sources: Sources) -> SimpleNamespace:
     return _convergence(sources, 0.4, (70.0, 200.0, 2000.0))
 
@@ -1166,7 +1167,7 @@ def _(r):
 # --------------------------------------------------------------------------- wear study
 
 
-@group("wear", 45)
+@group("wear", 68)
 def _wear(sources: Sources) -> SimpleNamespace:
     """What `wheelset sweep studies/wear.toml` computes (in this process)."""
     from wheelset.sweep.run import RunOptions, run_sweep
