@@ -25,6 +25,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 # The reduced model's matrices are small and dense: threaded BLAS gains nothing on them,
 # and threaded OpenBLAS on a busy machine makes one matrix exponential 50 times slower.
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -36,7 +38,7 @@ from wheelset.assembly import SUPPORTS  # noqa: E402
 from wheelset.exceptions import ModelError, ReductionError  # noqa: E402
 from wheelset.fileio import write_text  # noqa: E402
 from wheelset.fmu import (BACKENDS, FmuBuildError, build, default_step,  # noqa: E402
-                          identifiers, reduce_for_fmu, run_then_exit)
+                          identifiers, reduce_for_fmu, run_then_exit, speed_limit)
 from wheelset.fmu_validation import markdown, table, validate  # noqa: E402
 from wheelset.model import load_model  # noqa: E402
 from wheelset.plots import validation as plots  # noqa: E402
@@ -57,6 +59,21 @@ def parse(argv):
                         help="native (C, no Python at run time; default) or pythonfmu")
     parser.add_argument("-o", "--output", help="FMU file (default build/<model name>.fmu)")
     return parser.parse_args(argv)
+
+
+def euler_report(reduced, speeds: int = 401) -> str:
+    """The forward-Euler step limit of Model Exchange over the admitted speed range."""
+    limit = speed_limit(reduced)
+    euler = statespace.euler_step_limit_over_speeds(
+        reduced, np.linspace(-limit, limit, speeds))
+    left_out = (f"; eigenvalues damped less than zeta = {statespace.MARGINAL_DAMPING:g} "
+                "(undamped, growing or at a stability threshold) left out"
+                if euler.marginal else "")
+    lam = euler.eigenvalue
+    pair = f" +- {abs(lam.imag):.6g}i" if lam.imag else ""
+    return (f"Model Exchange: forward Euler stable below {euler.step:.3g} s over |omega| <= "
+            f"{limit:g} rad/s (lambda = {lam.real:.6g}{pair} 1/s at omega = "
+            f"{euler.speed:g} rad/s{left_out}); an implicit integrator has no such limit")
 
 
 def run(argv) -> int:
@@ -90,6 +107,7 @@ def run(argv) -> int:
         print(f"speed table: Chebyshev degree {check.table.degree} over |omega| <= "
               f"{reduced.speed_max:g} rad/s; worst relative step error {check.worst_error:.1e} "
               f"over {check.speeds} speeds (target 1e-12)")
+        print(euler_report(reduced))
         if check.binary_error == check.binary_error:  # not nan: the native binary ran
             print(f"compiled Linux binary: steps from random states (101 speeds over the "
                   f"range, above it, changed damping) equal exact steps to "

@@ -85,6 +85,7 @@ class WheelsetSlave(Fmi2Slave):
             parameters.get("damping_stiffness_coefficient", 0.0))
         self.over_speed = False
         self.unstable = False
+        self._table_failure_logged = False
         self._model = self._damped = self._stepper = None
         self._broken = None
         self._failure = None  # a failed callback whose status the wrapper cannot return
@@ -159,16 +160,33 @@ class WheelsetSlave(Fmi2Slave):
         self._damped = model
         self._stepper = self._stepping.TableStepper(
             model.A0, model.A1, model.B, model.speed_max,
-            tables=self._tables if model is self._model else None)
+            tables=self._tables if model is self._model else None, on_fit=self._log_fit)
         self._threshold = model.stability_threshold
         self._threshold_known = model is self._model
         self._unstable_at = None
         self._update_outputs()
 
-    def _update_outputs(self):
-        self.y = self._damped.C @ self.x
+    def _log_fit(self, h, table, error, seconds):
+        """Log a speed table fitted at run time, as the native FMU does."""
+        if table is not None:
+            self.log(f"speed table for h = {h:.17g} s: degree {table.degree}, worst relative "
+                     f"error {error:.1e} at {table.degree + 2} check speeds, built in "
+                     f"{1e3 * seconds:.1f} ms")
+        elif not self._table_failure_logged:
+            self.log(f"no speed table for h = {h:.17g} s meets the relative accuracy "
+                     f"{self._stepping.TABLE_TOLERANCE:g} (last error {error:.1e}): every "
+                     "step at a new speed is a matrix exponential", Fmi2Status.warning)
+            self._table_failure_logged = True
+
+    def _outputs(self, x):
+        """``y = C x + D u``."""
+        y = self._damped.C @ x
         if self._feedthrough:
-            self.y += self._damped.D @ self.u
+            y += self._damped.D @ self.u
+        return y
+
+    def _update_outputs(self):
+        self.y = self._outputs(self.x)
 
     # ---------------------------------------------------------------- checks
     def _bad_values(self):
@@ -182,6 +200,15 @@ class WheelsetSlave(Fmi2Slave):
         bad += [name for name in ("damping_mass_coefficient", "damping_stiffness_coefficient")
                 if not math.isfinite(getattr(self, name))]
         return bad
+
+    def _speed_problem(self):
+        """Why ``omega`` is not admitted, or None."""
+        limit, speed_max = INTERFACE["speed_limit"], INTERFACE["speed_max"]
+        if abs(self.omega) <= limit * (1.0 + _SPEED_TOLERANCE):
+            return None
+        return (f"omega = {self.omega:.10g} rad/s is outside the admitted range |omega| <= "
+                f"{limit:g} rad/s ({limit / speed_max:g} times the speed range |omega| <= "
+                f"{speed_max:g} rad/s the model was reduced and checked for)")
 
     def _warn_speed(self):
         speed = abs(self.omega)
@@ -221,6 +248,11 @@ class WheelsetSlave(Fmi2Slave):
                 self.log(f"initialization: {', '.join(bad)} not a finite number; every step "
                          "is refused until it is", Fmi2Status.error)
                 return False
+            speed = self._speed_problem()
+            if speed:
+                self.log(f"initialization: {speed}; every step is refused until it is "
+                         "admitted", Fmi2Status.error)
+                return False
             self._use_damping()
             self._update_outputs()
             return True
@@ -236,10 +268,10 @@ class WheelsetSlave(Fmi2Slave):
     def do_step(self, current_time, step_size):
         try:
             if self._blas is None or self._cached_step(step_size):
-                return self._step(step_size)
+                return self._step(current_time, step_size)
             # A new discretisation (a matrix exponential): one BLAS thread.
             with self._blas.limit(limits=1, user_api="blas"):
-                return self._step(step_size)
+                return self._step(current_time, step_size)
         except Exception:
             self.log(f"step at t = {current_time!r} s failed:\n{traceback.format_exc()}",
                      Fmi2Status.error)
@@ -253,7 +285,7 @@ class WheelsetSlave(Fmi2Slave):
                 == (damped.damping_mass_coefficient, damped.damping_stiffness_coefficient)
                 and self._stepper.cached(float(self.omega), float(h)))
 
-    def _step(self, h):
+    def _step(self, t, h):
         for failure in (self._broken, self._failure):
             if failure is not None:
                 self.log(failure, Fmi2Status.error)
@@ -267,6 +299,10 @@ class WheelsetSlave(Fmi2Slave):
             self.log(f"step refused, state unchanged: {', '.join(bad)} not a finite number",
                      Fmi2Status.error)
             return False
+        speed = self._speed_problem()
+        if speed:
+            self.log(f"step refused, state unchanged: {speed}", Fmi2Status.error)
+            return False
         try:
             self._use_damping()
         except ValueError as exc:
@@ -275,8 +311,18 @@ class WheelsetSlave(Fmi2Slave):
             return False
         Ad, Bd = self._stepper.matrices(float(self.omega), float(h))
         self._warn_speed()
-        self.x = Ad @ self.x + Bd @ self.u
-        self._update_outputs()
+        with np.errstate(over="ignore", invalid="ignore"):
+            x = Ad @ self.x + Bd @ self.u
+            y = self._outputs(x)
+        if not (np.isfinite(x).all() and np.isfinite(y).all()):
+            cause = ("the model is unstable at this speed and its response has outgrown the "
+                     "range of double precision" if self.unstable else
+                     "the state or the inputs set are too large for double precision")
+            self.log(f"step refused, state unchanged: the step from t = {t:g} s "
+                     f"over h = {h:g} s at omega = {self.omega:g} rad/s gives a state or "
+                     f"outputs that are not finite numbers: {cause}", Fmi2Status.error)
+            return False
+        self.x, self.y = x, y
         return True
 
     def _get_fmu_state(self):

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg as sla
 
 RUNNER = Path(__file__).with_name("fmu_runner.py")
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,6 +55,28 @@ def built_fmu(tmp_path_factory, reduced_for_fmu) -> Path:
     from wheelset.fmu import build_fmu
 
     return build_fmu(reduced_for_fmu, tmp_path_factory.mktemp("fmu") / "ru1sh.fmu")
+
+
+def exact_outputs(reduced, speeds, forces, h=1e-4):
+    """Outputs after each step, each step one scipy matrix exponential at its speed
+    (``speeds[k]``, ``forces[k]`` held over step k): the independent reference."""
+    n, m = reduced.n_states, reduced.n_inputs
+    x, rows = np.zeros(n), []
+    for speed, u in zip(speeds, forces):
+        big = np.zeros((n + m, n + m))
+        big[:n, :n], big[:n, n:] = reduced.A(speed) * h, reduced.B * h
+        e = sla.expm(big)
+        x = e[:n, :n] @ x + e[:n, n:] @ u
+        rows.append(reduced.C @ x + reduced.D @ u)
+    return np.array(rows)
+
+
+def relative(a, b):
+    """Largest difference of each output relative to that output's peak in ``b``
+    (outputs that stay zero, like a radial bearing's axial force, must stay zero)."""
+    peak = np.abs(b).max(axis=0)
+    diff = np.abs(a - b).max(axis=0)
+    return np.where(peak > 0, diff / np.where(peak > 0, peak, 1.0), diff)
 
 
 def damaged_copy(fmu: Path, target: Path, member: str, data: bytes | None) -> Path:

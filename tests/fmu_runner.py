@@ -325,7 +325,74 @@ def set_status(job):
                 next=good, log=np.array(s.log, dtype=str))
 
 
-SCENARIOS.update(simulate_me=simulate_me, set_status=set_status)
+def until_refused(job):
+    """Steps of ``h`` with ``inputs`` set before each until one is refused (or
+    ``steps`` are done): the outputs after each accepted step, the outputs after the
+    refusal, the time of the refused step and its status."""
+    from fmpy.fmi1 import FMICallException
+
+    s = Slave(job["fmu"])
+    rows, status = [], "ok"
+    for _ in range(job["steps"]):
+        s.set(job["inputs"])
+        try:
+            s.fmu.doStep(s.t, job["h"])
+        except FMICallException as exc:
+            status = f"refused: {exc}"
+            break
+        s.t += job["h"]
+        rows.append(s.fmu.getReal([s.vr[n] for n in s.outputs]))
+    after = s.fmu.getReal([s.vr[n] for n in s.outputs])
+    return dict(outputs=np.array(rows), after=np.array(after), time=np.array(s.t),
+                status=np.array(status), log=np.array(s.log, dtype=str))
+
+
+def me_speed(job):
+    """Model Exchange through fmpy's low-level interface: ``fmi2SetReal`` of ``values``
+    (omega, forces, states), then of each of ``bad`` in turn; after each, its status,
+    the status of ``fmi2GetDerivatives`` and the derivatives it left."""
+    import ctypes
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Model
+
+    md = read_model_description(job["fmu"])
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    model = FMU2Model(guid=md.guid, unzipDirectory=extract(job["fmu"]),
+                      modelIdentifier=md.modelExchange.modelIdentifier, instanceName="me")
+    host = Slave.__new__(Slave)  # for its logger only
+    host.log = []
+    model.instantiate(callbacks=host._callbacks(), loggingOn=True)
+    model.setupExperiment(startTime=0.0)
+    model.enterInitializationMode()
+    model.exitInitializationMode()
+    model.enterContinuousTimeMode()
+    n = md.numberOfContinuousStates
+    dx = (ctypes.c_double * n)()
+
+    def status_of(call, *args):
+        try:
+            call(*args)
+            return "ok"
+        except FMICallException as exc:
+            return f"refused: {exc}"
+
+    rows, set_statuses, derivative_statuses = [], [], []
+    for values in [job["values"]] + job["bad"]:
+        set_statuses.append(status_of(model.setReal, [vr[k] for k in values],
+                                      list(values.values())))
+        derivative_statuses.append(status_of(model.getDerivatives, dx, n))
+        rows.append(np.array(dx[:]))
+    model.terminate()
+    model.freeInstance()
+    return dict(derivatives=np.array(rows), set_status=np.array(set_statuses),
+                derivative_status=np.array(derivative_statuses),
+                log=np.array(host.log, dtype=str))
+
+
+SCENARIOS.update(simulate_me=simulate_me, set_status=set_status, until_refused=until_refused,
+                 me_speed=me_speed)
 
 
 if __name__ == "__main__":

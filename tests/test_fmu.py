@@ -8,6 +8,7 @@ import re
 import subprocess
 import sys
 import warnings
+import zipfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -244,8 +245,11 @@ def test_fmpy_command_line_simulates_the_fmu(built_fmu, tmp_path):
     lines = csv.read_text().splitlines()
     header = lines[0]
     assert '"d_left_wheel_z"' in header and '"F_right_bearing_z"' in header
-    # The default experiment runs 0 .. 1 s: the file is complete when its last row is there.
-    assert float(lines[-1].split(",")[0]) == pytest.approx(1.0)
+    # The file is complete when the default experiment's last row is there.
+    from fmpy import read_model_description
+
+    stop = float(read_model_description(str(built_fmu)).defaultExperiment.stopTime)
+    assert float(lines[-1].split(",")[0]) == pytest.approx(stop)
     if done.returncode in _ABORTS and _TEARDOWN_TRACE.search(done.stderr):
         # The simulation finished and wrote its whole result; the process then died in
         # the pythonfmu wrapper's teardown at interpreter exit, which fmpy's command line
@@ -306,6 +310,9 @@ def test_free_variant_fmu_is_named_for_it_and_validates(tmp_path):
     assert md.coSimulation.modelIdentifier == "WheelsetRu1shFree"
     names = {v.name: v.causality for v in md.modelVariables}
     assert names["F_left_bearing_z"] == "input" and names["d_right_bearing_y"] == "output"
+    with zipfile.ZipFile(fmu) as z, z.open("resources/speed_table.npz") as table, \
+            np.load(table) as data:
+        assert float(md.defaultExperiment.stepSize) == float(data["h"])  # the table's step
     path = statespace.save(reduced, tmp_path / "reduced.npz")
     r = run_scenario(dict(scenario="validate", fmu=str(fmu), reduced=str(path),
                           model=str(ROOT / "models" / "ru1sh_wheelset.toml")), tmp_path)

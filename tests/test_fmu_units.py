@@ -216,7 +216,6 @@ def test_model_structure_and_default_experiment(built_fmu, reduced_for_fmu):
     assert all(u.get("dependencies") == "" for u in outputs)
     assert len(structure.find("InitialUnknowns")) == len(reduced_for_fmu.output_names)
     experiment = root.find("DefaultExperiment")
-    assert float(experiment.get("stopTime")) == 1.0
     assert float(experiment.get("stepSize")) <= 1.0 / (10 * reduced_for_fmu.metadata["fmax_hz"])
     cosim = root.find("CoSimulation")
     for flag in ("canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate",

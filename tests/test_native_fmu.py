@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from fmu_helpers import (ROOT, built_fmu, constant_input, reduced_for_fmu,  # noqa: F401
-                         run_scenario)
+from fmu_helpers import (ROOT, built_fmu, constant_input, exact_outputs,  # noqa: F401
+                         reduced_for_fmu, relative, run_scenario)
 from native_helpers import native_build, native_dir, native_fmu  # noqa: F401
 
 from wheelset import statespace
@@ -27,28 +27,6 @@ from wheelset import statespace
 H = 1e-4
 HERE = Path(__file__).parent
 FORCE = {"F_left_wheel_z": -2e4, "F_right_wheel_y": 5e3, "F_left_wheel_x": 1e3}
-
-
-def exact_outputs(reduced, speeds, forces, h=H):
-    """Outputs after each step, each step one scipy matrix exponential at its speed
-    (``speeds[k]``, ``forces[k]`` held over step k): the independent reference."""
-    n, m = reduced.n_states, reduced.n_inputs
-    x, rows = np.zeros(n), []
-    for speed, u in zip(speeds, forces):
-        big = np.zeros((n + m, n + m))
-        big[:n, :n], big[:n, n:] = reduced.A(speed) * h, reduced.B * h
-        e = sla.expm(big)
-        x = e[:n, :n] @ x + e[:n, n:] @ u
-        rows.append(reduced.C @ x + reduced.D @ u)
-    return np.array(rows)
-
-
-def relative(a, b):
-    """Largest difference of each output relative to that output's peak in ``b``
-    (outputs that stay zero, like a radial bearing's axial force, must stay zero)."""
-    peak = np.abs(b).max(axis=0)
-    diff = np.abs(a - b).max(axis=0)
-    return np.where(peak > 0, diff / np.where(peak > 0, peak, 1.0), diff)
 
 
 def outputs_of(result, reduced, prefix=""):
@@ -436,9 +414,11 @@ def test_the_build_checks_the_compiled_binarys_steps(native_fmu, native_build,
     from wheelset.native.build import check_binary_steps
 
     assert native_build[1].binary_error <= 1e-12
+    from wheelset.fmu import speed_limit
+
     other = reduced_for_fmu.with_damping(0.0, 4e-4)  # not the model the binary steps
     with pytest.raises(FmuBuildError, match="differ from the exact steps"):
-        check_binary_steps(native_fmu, other, H, speeds=5)
+        check_binary_steps(native_fmu, other, H, speed_limit(reduced_for_fmu), speeds=5)
 
 
 @pytest.mark.parametrize("fmi_type", ["CoSimulation", "ModelExchange"])
@@ -453,17 +433,6 @@ def test_fmpy_command_line_simulates_it(native_fmu, tmp_path, fmi_type):
     lines = csv.read_text().splitlines()
     assert '"d_left_wheel_z"' in lines[0]
     assert float(lines[-1].split(",")[0]) == pytest.approx(0.05)
-
-
-def test_above_the_speed_range_each_step_is_an_exact_matrix_exponential(
-        native_fmu, reduced_for_fmu, tmp_path):  # noqa: F811
-    """Outside the table's range the C runtime's own matrix exponential steps."""
-    steps, speed = 200, 1.2 * reduced_for_fmu.speed_max
-    signal, speeds, forces = driven(reduced_for_fmu, steps, lambda t: np.full_like(t, speed))
-    job = dict(scenario="simulate", fmu=str(native_fmu), stop_time=steps * H,
-               output_interval=H, input=signal)
-    got = outputs_of(run_scenario(job, tmp_path), reduced_for_fmu)[1:]
-    assert relative(got, exact_outputs(reduced_for_fmu, speeds, forces)).max() < 1e-10
 
 
 @pytest.mark.parametrize("speed, unstable", [(300.0, False), (600.0, True)],

@@ -114,3 +114,17 @@ def test_fe_eigenvalues_of_the_validation_table(default_model, default_matrices)
         for alpha, freq in printed:
             assert (alpha if alpha[0] in "+-" else "+" + alpha, freq) in computed, (speed,
                                                                                   alpha, freq)
+
+
+def test_forward_euler_limit_of_model_exchange(report):
+    """The Model Exchange section's forward-Euler step limit, over the FMU's speeds."""
+    from wheelset.fmu import speed_limit
+    from wheelset.statespace import euler_step_limit_over_speeds
+
+    reduced = report[0].reduced
+    found = figure(r"\*\*([\d.e+-]+) s\*\* for the default model at every speed up to "
+                   r"([\d.]+) rad/s")
+    limit = speed_limit(reduced)
+    euler = euler_step_limit_over_speeds(reduced, np.linspace(-limit, limit, 401))
+    assert float(found.group(1)) == float(f"{euler.step:.3g}")
+    assert float(found.group(2)) == limit

@@ -296,3 +296,21 @@ def test_free_matrices_differ_from_ground_by_the_bearings_alone(model, matrices)
     k = (matrices.K - free.K).tocoo()
     bearing_dofs = {6 * n + d for n in matrices.mesh.bearing_nodes for d in range(3)}
     assert set(k.row[k.data != 0]) <= bearing_dofs
+
+
+def test_the_reduced_model_holds_up_to_the_fmus_speed_limit(model, matrices, reduction):
+    """The FMU admits twice speed.max, extrapolating the reduced model beyond the range it
+    was checked over: its eigenvalues under fmax/2 still match the full model's there."""
+    from wheelset.fmu import speed_limit
+    from wheelset.reduction.report import compare_modes
+
+    speed = speed_limit(reduction.reduced)
+    found = modes(system_at(matrices, speed, damping_spec(model)), 20, DENSE)
+    compared = compare_modes(found.eigenvalues, found.kinds,
+                             reduction.reduced.elastic_eigenvalues(speed), speed,
+                             reduction.basis.fmax, decay_floor=1e-3)
+    checked = [c for c in compared if c.checked]
+    assert len(checked) >= 4
+    # the truncation-error report's target is 1e-3; 3.4e-6 measured (3.5e-6 on the
+    # default mesh): three times that leaves room for other meshes of the same wheelset
+    assert max(max(c.frequency_error, c.decay_error) for c in checked) < 1e-5

@@ -159,3 +159,58 @@ def test_module_is_standalone(saved):
     spec.loader.exec_module(module)  # not registered in sys.modules
     assert module.load(saved).n_states == statespace.load(saved).n_states
     assert module.FORMAT_VERSION == FORMAT_VERSION
+
+
+# --------------------------------------------------------------------------- forward Euler
+
+def oscillator_eigenvalues(zeta: float, w: float) -> np.ndarray:
+    """Of ``x'' + 2 zeta w x' + w^2 x = 0``, from its companion matrix."""
+    return np.linalg.eigvals(np.array([[0.0, 1.0], [-w ** 2, -2.0 * zeta * w]]))
+
+
+@pytest.mark.parametrize("eigenvalues, step, marginal", [
+    (oscillator_eigenvalues(0.05, 100.0), 2 * 0.05 / 100.0, 0),  # 2 zeta / w
+    (oscillator_eigenvalues(3.0, 10.0), 2.0 / (10.0 * (3.0 + np.sqrt(8.0))), 0),  # 2 / fastest
+    (np.concatenate([oscillator_eigenvalues(0.3, 5.0), [0.0, 5j, -5j, 0.5 + 2j]]),
+     2 * 0.3 / 5.0, 4),  # a zero, an undamped pair and a growing mode: left out, counted
+    (np.concatenate([oscillator_eigenvalues(0.3, 5.0), oscillator_eigenvalues(1e-4, 1.0)]),
+     2 * 0.3 / 5.0, 2),  # damped below zeta = 1e-3: marginal
+    (np.array([0.0, 2j, -2j]), np.inf, 3),  # nothing damped: no limit
+], ids=["damped-oscillator", "overdamped", "zero-undamped-growing", "barely-damped",
+        "none-damped"])
+def test_forward_euler_step_limit_closed_forms(eigenvalues, step, marginal):
+    limit = statespace.euler_step_limit(eigenvalues)
+    assert limit.step == pytest.approx(step, rel=1e-12)  # eigvals of a 2x2: round-off
+    assert limit.marginal == marginal
+    if np.isfinite(step):  # at the limit its eigenvalue sits on the unit circle
+        assert abs(1 + limit.step * limit.eigenvalue) == pytest.approx(1.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("speed", [0.0, 300.0], ids=["rest", "300-rad-s"])
+def test_forward_euler_grows_above_the_limit_and_not_below(reduced, speed):
+    """x[k+1] = (I + h A) x[k] from a random state, 2^16 and 2^20 steps: 10 % above the
+    limit it grows without bound, 10 % below it does not grow (the model is stable at
+    both speeds; the non-normal A amplifies a state transiently either way)."""
+    limit = statespace.euler_step_limit_over_speeds(reduced, [speed])
+    assert limit.speed == speed and limit.marginal == 0
+    x0 = np.random.default_rng(1).standard_normal(reduced.n_states)
+    eye = np.eye(reduced.n_states)
+
+    def norms(h):
+        early = np.linalg.matrix_power(eye + h * reduced.A(speed), 2 ** 16)
+        late = np.linalg.matrix_power(early, 2 ** 4)
+        return np.linalg.norm(early @ x0), np.linalg.norm(late @ x0)
+
+    early, late = norms(1.1 * limit.step)
+    assert late > 1e20 * early  # |1 + h lambda| = 1 + 1.6e-4: e^150 over 2^20 steps
+    early, late = norms(0.9 * limit.step)
+    assert late <= early
+
+
+def test_forward_euler_limit_over_speeds_takes_the_smallest(reduced):
+    speeds = [0.0, 200.0, reduced.speed_max]
+    each = [statespace.euler_step_limit(reduced.elastic_eigenvalues(w)).step for w in speeds]
+    limit = statespace.euler_step_limit_over_speeds(reduced, speeds)
+    assert limit.step == min(each) and limit.speed == speeds[int(np.argmin(each))]
+    with pytest.raises(ValueError, match="speeds"):
+        statespace.euler_step_limit_over_speeds(reduced, [])

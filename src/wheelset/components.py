@@ -25,7 +25,8 @@ from pathlib import Path
 
 from . import track
 from .fileio import atomic_path
-from .fmu import BASE_UNITS, FmuBuildError, SLAVE_TEMPLATES, _replace_member, finish_tail
+from .fmu import (BASE_UNITS, SLAVE_TEMPLATES, FmuBuildError, _replace_member,
+                  default_experiment, finish_tail)
 
 
 
@@ -135,7 +136,7 @@ def finish_model_description(xml: bytes, component: Component, step: float) -> b
                 real.attrib.pop("start", None)
     outputs = [sv.get("name") for sv in variables if sv.get("causality") == "output"]
     return finish_tail(root, index, component.units.values(), {**BASE_UNITS, **_MORE_UNITS},
-                       dict(startTime="0.0", stopTime="1.0", stepSize=repr(float(step))),
+                       default_experiment(step),
                        {name: component.dependencies[name] for name in outputs}, "fixed")
 
 

@@ -85,14 +85,22 @@ class FmuOptions:
     samples_per_period : float
         The default experiment's step resolves the highest retained normal mode (the
         band ``fmax``) with this many steps per period.
-    stop_time : float
-        Default experiment length [s].
+    experiment_steps : int
+        The default experiment's length in default steps (:func:`default_experiment`).
+    tolerance : float
+        The default experiment's relative tolerance, for a Model Exchange integrator
+        (the co-simulation steps are exact).
+    speed_limit_factor : float
+        The FMU admits ``|omega|`` up to this times the model's ``speed_max``
+        (:func:`speed_limit`); a speed beyond it is refused with an error.
     feedthrough_tolerance : float
         ``|D_ij|`` above this times ``max |D|`` counts as a direct dependency.
     """
 
     samples_per_period: float = 20.0
-    stop_time: float = 1.0
+    experiment_steps: int = 1000
+    tolerance: float = 1e-7
+    speed_limit_factor: float = 2.0
     feedthrough_tolerance: float = 0.0
 
 
@@ -149,6 +157,54 @@ def default_step(reduced: ReducedModel, samples_per_period: float = 20.0) -> flo
     return max(m for m in (1.0, 2.0, 5.0) if m * decade <= h * (1 + 1e-12)) * decade
 
 
+#: Output points a host is assumed to allow a run (fmpy doubles its output interval,
+#: starting from the default experiment's ``stepSize``, until a run has at most 1000).
+EXPERIMENT_STEPS = 1000
+
+
+def default_experiment(step: float, steps: int = EXPERIMENT_STEPS,
+                       tolerance: float | None = None) -> dict[str, str]:
+    """The attributes of a model description's ``DefaultExperiment``: ``stepSize`` the
+    FMU's step [s], ``stopTime`` ``steps`` of them.
+
+    A host that takes its communication step from the default experiment keeps it only
+    if the run has no more steps than it allows itself output points: fmpy, given a
+    ``stopTime`` of 10000 steps, doubles the step four times and makes the FMU fit a
+    speed table for a step it was not built for.
+
+    Examples
+    --------
+    >>> default_experiment(1e-4, tolerance=1e-7)
+    {'startTime': '0.0', 'stopTime': '0.1', 'stepSize': '0.0001', 'tolerance': '1e-07'}
+    """
+    if not (math.isfinite(step) and step > 0.0):
+        raise ValueError(f"default experiment: expected a positive finite step [s], "
+                         f"found {step!r}")
+    attributes = dict(startTime="0.0", stopTime=repr(float(steps * step)),
+                      stepSize=repr(float(step)))
+    if tolerance is not None:
+        attributes["tolerance"] = repr(float(tolerance))
+    return attributes
+
+
+def speed_limit(reduced: ReducedModel, options: FmuOptions = FmuOptions()) -> float:
+    """The largest ``|omega|`` [rad/s] the FMU admits: ``speed_limit_factor`` times the
+    model's ``speed_max``.
+
+    Up to ``speed_max`` a step comes from the speed table, above it from a matrix
+    exponential at that speed (the build checks the compiled binary's at
+    ``+-speed_limit``); beyond the limit the FMU refuses the speed with an error rather
+    than extrapolate the reduced model without end.
+    """
+    return options.speed_limit_factor * reduced.speed_max
+
+
+def omega_bounds(reduced: ReducedModel, options: FmuOptions = FmuOptions()) -> dict[str, str]:
+    """``min`` and ``max`` of the ``omega`` variable: the admitted range [rad/s]."""
+    limit = speed_limit(reduced, options)
+    return {"min": repr(-limit), "max": repr(limit)}
+
+
 def port_description(name: str) -> str:
     """A sentence for a port of :mod:`wheelset.ports` from its name."""
     kind, rest = name.split("_", 1)
@@ -170,7 +226,8 @@ def port_description(name: str) -> str:
     return f"elastic displacement of the {where} contact point, {_AXES[axis]}"
 
 
-def interface(reduced: ReducedModel, description: str = "") -> dict:
+def interface(reduced: ReducedModel, description: str = "",
+              options: FmuOptions = FmuOptions()) -> dict:
     """What the slave needs besides its resources: ports, parameters, limits."""
     def ports(names, units):
         return [dict(name=n, unit=u, description=port_description(n))
@@ -182,7 +239,7 @@ def interface(reduced: ReducedModel, description: str = "") -> dict:
         outputs=ports(reduced.output_names, reduced.output_units),
         parameters=dict(damping_mass_coefficient=reduced.damping_mass_coefficient,
                         damping_stiffness_coefficient=reduced.damping_stiffness_coefficient),
-        speed_max=reduced.speed_max,
+        speed_max=reduced.speed_max, speed_limit=speed_limit(reduced, options),
         feedthrough=bool(np.any(reduced.D != 0.0)), model_file=MODEL_FILE,
         modules=dict(statespace="statespace.py", stepping="stepping.py"),
         speed_table=TABLE_FILE)
@@ -257,9 +314,10 @@ def finish_model_description(xml: bytes, reduced: ReducedModel, step: float,
         real.set("unit", info[name]["unit"])
         if sv.get("causality") == "output":
             real.attrib.pop("start", None)  # outputs are calculated: no start value
+        if name == "omega":
+            real.attrib.update(omega_bounds(reduced, options))
     return finish_tail(root, index, {v["unit"] for v in info.values()}, BASE_UNITS,
-                       dict(startTime="0.0", stopTime=repr(float(options.stop_time)),
-                            stepSize=repr(float(step))),
+                       default_experiment(step, options.experiment_steps, options.tolerance),
                        output_dependencies(reduced, options.feedthrough_tolerance),
                        "constant")
 
@@ -364,7 +422,8 @@ def build_fmu(reduced: ReducedModel, target: str | Path, description: str = "",
     with tempfile.TemporaryDirectory(prefix="wheelset_fmu_") as tmp:
         work = Path(tmp)
         script = work / f"{module}.py"
-        script.write_text(slave_source(name, interface(reduced, description)), "utf-8")
+        script.write_text(slave_source(name, interface(reduced, description, options)),
+                          "utf-8")
         files = [statespace.save(reduced, work / MODEL_FILE)]
         table = checked_table(reduced, step) if table is None else table
         files.append(Path(stepping.save_table(table.table, work / TABLE_FILE)))

@@ -286,6 +286,101 @@ class ReducedModel:
                 circulatory)
 
 
+# --------------------------------------------------------------------------- explicit steps
+
+#: Damping ratio below which an eigenvalue is marginal for :func:`euler_step_limit`
+#: (the decay floor of the truncation-error report: near a stability boundary).
+MARGINAL_DAMPING = 1e-3
+
+
+@dataclass(frozen=True)
+class EulerLimit:
+    """The largest step of forward Euler that no damped mode grows under.
+
+    Attributes
+    ----------
+    step : float
+        ``h_max`` [s]; inf when no eigenvalue limits it.
+    eigenvalue : complex
+        The eigenvalue that sets it [1/s, rad/s]; nan when none does.
+    speed : float
+        The spin speed where it is set [rad/s]; nan for a set of eigenvalues alone.
+    marginal : int
+        Eigenvalues left out as marginal (damping ratio below the floor), summed over
+        the speeds.
+    """
+
+    step: float
+    eigenvalue: complex
+    speed: float
+    marginal: int
+
+
+def euler_step_limit(eigenvalues, marginal_damping: float = MARGINAL_DAMPING) -> EulerLimit:
+    """The largest step ``h`` [s] of forward Euler, ``x[k+1] = (I + h A) x[k]``, for which
+    ``|1 + h lambda| <= 1`` for every damped eigenvalue ``lambda`` of ``A``.
+
+    ``|1 + h lambda|^2 = 1 + 2 h Re(lambda) + h^2 |lambda|^2``, so a mode with
+    ``Re(lambda) < 0`` allows ``h <= -2 Re(lambda) / |lambda|^2 = 2 zeta / |lambda|``
+    (``zeta = -Re(lambda)/|lambda|`` its damping ratio): an overdamped real eigenvalue
+    ``-a`` allows ``2/a``, a lightly damped fast mode much less than ``2/|lambda|``.
+
+    Marginal eigenvalues, those with ``zeta < marginal_damping``, are left out and
+    counted: a zero eigenvalue (a rigid-body coordinate) is neutral for every ``h``,
+    while an undamped or growing one (``zeta <= 0``) grows under forward Euler for every
+    ``h > 0``, and a barely damped one (a mode at a stability threshold) needs a step
+    that vanishes with its damping.  No step size makes these stable; forward Euler adds
+    about ``h |lambda|^2 / 2`` [1/s] to their growth rate.
+
+    Parameters
+    ----------
+    eigenvalues : array_like of complex
+        [1/s, rad/s]
+    marginal_damping : float
+        Damping ratio below which an eigenvalue is marginal [-].
+
+    Examples
+    --------
+    A damped oscillator ``x'' + 2 zeta w x' + w^2 x = 0`` allows ``h = 2 zeta / w``:
+
+    >>> zeta, w = 0.05, 100.0
+    >>> lam = np.roots([1.0, 2 * zeta * w, w ** 2])
+    >>> round(euler_step_limit(lam).step / (2 * zeta / w), 12)
+    1.0
+    """
+    lam = np.asarray(eigenvalues, dtype=complex).ravel()
+    size = np.abs(lam)
+    damping = -lam.real / np.where(size > 0, size, 1.0)  # 0 for a zero eigenvalue
+    damped = damping >= marginal_damping
+    marginal = int(np.count_nonzero(~damped))
+    if not damped.any():
+        return EulerLimit(step=math.inf, eigenvalue=complex(math.nan, math.nan),
+                          speed=math.nan, marginal=marginal)
+    limits = -2.0 * lam.real[damped] / size[damped] ** 2
+    i = int(np.argmin(limits))
+    return EulerLimit(step=float(limits[i]), eigenvalue=complex(lam[damped][i]),
+                      speed=math.nan, marginal=marginal)
+
+
+def euler_step_limit_over_speeds(model: ReducedModel, speeds=None,
+                                 marginal_damping: float = MARGINAL_DAMPING) -> EulerLimit:
+    """:func:`euler_step_limit` of ``A(omega)`` at each of ``speeds`` [rad/s] (default
+    201 over ``[-speed_max, speed_max]``), the smallest; the carried rigid-body zeros
+    (free supports) are left out beforehand
+    (:meth:`ReducedModel.elastic_eigenvalues`)."""
+    if speeds is None:
+        speeds = np.linspace(-model.speed_max, model.speed_max, 201)
+    worst, marginal = None, 0
+    for speed in np.asarray(speeds, dtype=float).ravel():
+        limit = euler_step_limit(model.elastic_eigenvalues(float(speed)), marginal_damping)
+        marginal += limit.marginal
+        if worst is None or limit.step < worst.step:
+            worst = replace(limit, speed=float(speed))
+    if worst is None:
+        raise ValueError("speeds: expected at least one speed [rad/s], found none")
+    return replace(worst, marginal=marginal)
+
+
 def _index(names: tuple[str, ...], name: str, kind: str) -> int:
     try:
         return names.index(name)
@@ -431,5 +526,6 @@ def load(path: str | Path) -> ReducedModel:
                               f"problem(s):\n{listing}")
 
 
-__all__ = ["FORMAT_VERSION", "ReducedModel", "StateSpaceFileError", "load", "save",
-           "speed_affine"]
+__all__ = ["FORMAT_VERSION", "MARGINAL_DAMPING", "EulerLimit", "ReducedModel",
+           "StateSpaceFileError", "euler_step_limit", "euler_step_limit_over_speeds", "load",
+           "save", "speed_affine"]

@@ -19,7 +19,9 @@ by file path: it imports only numpy, scipy and the standard library.
 """
 
 import math
+import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import scipy.linalg as sla
@@ -261,15 +263,20 @@ class TableStepper(Stepper):
         Half-width of the tables' speed range [rad/s].
     tables : dict, optional
         Tables already fitted and checked, keyed by step size [s].
+    on_fit : callable, optional
+        Called after each table fitted here as ``on_fit(h, table, error, seconds)``:
+        the step size [s], the table (None when none meets the tolerance), its error
+        (or the last degree's) and the time the fit took [s].
     """
 
     def __init__(self, A0, A1, B, speed_max: float, tables: dict | None = None,
-                 rtol: float = STEP_RELATIVE_TOLERANCE):
+                 rtol: float = STEP_RELATIVE_TOLERANCE, on_fit: Callable | None = None):
         super().__init__(A0, A1, B, rtol)
         self.speed_max = float(speed_max)
         self._tables = dict(tables or {})
         self._phi_key = None
         self._phi = None
+        self._on_fit = on_fit
         self.table_failures = 0
 
     def table(self, h: float) -> SpeedTable | None:
@@ -277,9 +284,12 @@ class TableStepper(Stepper):
         for key, table in self._tables.items():
             if same_step(h, key, self.rtol):
                 return table
-        table, _ = fit_table(self.A0, self.A1, self.B, h, self.speed_max)
+        start = time.perf_counter()
+        table, error = fit_table(self.A0, self.A1, self.B, h, self.speed_max)
         if table is None:
             self.table_failures += 1
+        if self._on_fit is not None:
+            self._on_fit(h, table, error, time.perf_counter() - start)
         if len(self._tables) >= TABLE_SLOTS:
             self._tables.pop(next(iter(self._tables)))
         self._tables[h] = table

@@ -2,7 +2,8 @@
  * wheelset FMU's Linux binary with dlopen and drives it through the FMI C API.
  *
  *     host LIBRARY GUID check     two instances, steps, state get/set/serialize, a
- *                                 refused NaN, reset, free; exit 0 when all holds
+ *                                 refused NaN, a refused speed, a refused overflowing
+ *                                 step, reset, free; exit 0 when all holds
  *     host LIBRARY GUID bench N   time N steps at constant speed and N in a run-up;
  *                                 prints "constant_us=... runup_us=..." per step
  *
@@ -156,6 +157,23 @@ static int check(const Api *api, const char *guid, const fmi2CallbackFunctions *
     EXPECT(api->set_real(front, &vr, 1, &nan_value) == fmi2Error, "NaN input accepted");
     api->get_real(front, out, N_OUTPUTS, after);
     EXPECT(memcmp(before, after, sizeof before) == 0, "a refused input changed the outputs");
+
+    /* a speed beyond the admitted range (the default model's: |omega| <= 1400 rad/s) is
+     * refused and changes nothing */
+    const fmi2ValueReference omega = VR_OMEGA;
+    const double too_fast = 1e6, fast = 1000.0;
+    EXPECT(api->set_real(front, &omega, 1, &too_fast) == fmi2Error, "omega = 1e6 accepted");
+    api->get_real(front, out, N_OUTPUTS, after);
+    EXPECT(memcmp(before, after, sizeof before) == 0, "a refused speed changed the outputs");
+
+    /* a step whose response outgrows double precision (the model grows at 12.5 1/s at
+     * 1000 rad/s: e^1250 over 100 s) is refused and changes nothing */
+    EXPECT(api->set_real(front, &omega, 1, &fast) == fmi2OK, "omega = 1000 rad/s refused");
+    EXPECT(api->do_step(front, 2 * STEPS * H, 100.0, fmi2True) == fmi2Error,
+           "a step to a state beyond double precision accepted");
+    api->get_real(front, out, N_OUTPUTS, after);
+    EXPECT(memcmp(before, after, sizeof before) == 0, "a refused step changed the outputs");
+    for (int i = 0; i < N_OUTPUTS; i++) EXPECT(isfinite(after[i]), "output %d not finite", i);
 
     /* reset: the first trajectory again */
     EXPECT(api->reset(front) == fmi2OK, "reset");

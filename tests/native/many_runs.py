@@ -1,5 +1,7 @@
 """``python many_runs.py FMU_FOLDER N``: N runs of fmpy.simulate_fmu on the (unzipped)
-native FMU in this one process, which then ends normally: a clean exit returns 0."""
+native FMU in this one process, which then ends normally: a clean exit returns 0.  The
+runs' speeds go up to 7 (N - 1) rad/s: for N = 200 inside the default model's admitted
+|omega| <= 1400 rad/s."""
 
 import sys
 
@@ -11,7 +13,7 @@ def main(folder: str, count: int) -> None:
     last = None
     for k in range(count):
         result = simulate_fmu(folder, stop_time=2e-3, output_interval=1e-4,
-                              start_values={"omega": 10.0 * k, "F_left_wheel_z": -1e4})
+                              start_values={"omega": 7.0 * k, "F_left_wheel_z": -1e4})
         last = result["d_left_wheel_z"][-1]
         if not np.isfinite(last) or len(result) != 21:
             raise SystemExit(f"run {k}: bad result")

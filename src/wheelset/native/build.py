@@ -29,9 +29,9 @@ import numpy as np
 
 from .. import __version__
 from ..fileio import atomic_path
-from ..fmu import (BASE_UNITS, FmuBuildError, FmuOptions, TableCheck,
-                   checked_table, default_step, identifiers, in_schema_order,
-                   output_dependencies, variable_info)
+from ..fmu import (BASE_UNITS, FmuBuildError, FmuOptions, TableCheck, checked_table,
+                   default_experiment, default_step, identifiers, in_schema_order,
+                   omega_bounds, output_dependencies, speed_limit, variable_info)
 from ..statespace import ReducedModel
 from ..stepping import TABLE_TOLERANCE, Stepper
 from .header import HeaderData, model_header, variables
@@ -211,8 +211,8 @@ def model_description(reduced: ReducedModel, identifier: str, guid: str, step: f
     categories = ET.SubElement(root, "LogCategories")
     for name, text in LOG_CATEGORIES:
         ET.SubElement(categories, "Category", name=name, description=text)
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0",
-                  stopTime=repr(float(options.stop_time)), stepSize=repr(float(step)))
+    ET.SubElement(root, "DefaultExperiment",
+                  default_experiment(step, options.experiment_steps, options.tolerance))
     model_variables = ET.SubElement(root, "ModelVariables")
     index = {}
     starts = {"damping_mass_coefficient": reduced.damping_mass_coefficient,
@@ -228,6 +228,8 @@ def model_description(reduced: ReducedModel, identifier: str, guid: str, step: f
         if var.kind in ("omega", "input"):
             attrs.update(causality="input", variability="continuous")
             real["start"] = "0"
+            if var.kind == "omega":
+                real.update(omega_bounds(reduced, options))
         elif var.kind == "output":
             attrs.update(causality="output", variability="continuous")
         elif var.kind == "parameter":
@@ -246,8 +248,8 @@ def model_description(reduced: ReducedModel, identifier: str, guid: str, step: f
                          variability="continuous")
             real["derivative"] = state_index[state]
         sv = ET.SubElement(model_variables, "ScalarVariable", attrs)
-        ET.SubElement(sv, "Real", {k: real[k] for k in ("unit", "start", "derivative")
-                                   if k in real})
+        ET.SubElement(sv, "Real", {k: real[k] for k in ("unit", "min", "max", "start",
+                                                         "derivative") if k in real})
     structure = ET.SubElement(root, "ModelStructure")
     depends = output_dependencies(reduced, options.feedthrough_tolerance)
     outputs = ET.SubElement(structure, "Outputs")
@@ -295,15 +297,17 @@ class BinaryCheck:
     speeds: int  #: speeds and damping settings checked
 
 
-def check_binary_steps(fmu: Path, reduced: ReducedModel, h: float, speeds: int = 101,
+def check_binary_steps(fmu: Path, reduced: ReducedModel, h: float, limit: float,
+                       speeds: int = 101,
                        tolerance: float = TABLE_TOLERANCE) -> BinaryCheck:
     """Step the compiled Linux binary of ``fmu`` once from a random state with random
     forces at each of ``speeds`` speeds over the range, each speed twice (the first step
     at a new speed sums the table into the state directly, a repeated speed forms the
     step matrix), and compare the new state with one exact step computed here; then the
-    same at 1.2 times the top speed (the C runtime's own matrix exponential) and, with
-    the stiffness-proportional damping doubled, at 11 speeds (its damping re-derivation
-    and a table it fits at run time).
+    same midway between the top speed and the admitted ``limit`` [rad/s] and at the
+    limit (the C runtime's own matrix exponential) and, with the stiffness-proportional
+    damping doubled, at 11 speeds (its damping re-derivation and a table it fits at run
+    time).
 
     This checks the C runtime's use of the table and everything it computes itself (the
     shipped table is checked by :func:`~wheelset.fmu.checked_table`).
@@ -322,7 +326,8 @@ def check_binary_steps(fmu: Path, reduced: ReducedModel, h: float, speeds: int =
     b = 2.0 * reduced.damping_stiffness_coefficient or 1e-4
     damped = reduced.with_damping(reduced.damping_mass_coefficient, b)
     cases = ([(reduced, w, {}) for w in np.linspace(-top, top, speeds)]
-             + [(reduced, w, {}) for w in (-1.2 * top, 1.2 * top)]
+             + [(reduced, w, {}) for w in (-limit, -(top + limit) / 2, (top + limit) / 2,
+                                           limit)]
              + [(damped, w, {"damping_stiffness_coefficient": b})
                 for w in np.linspace(-top, top, 11)])
     rng = np.random.default_rng(8)
@@ -401,8 +406,9 @@ def build_native_fmu(reduced: ReducedModel, target: str | Path, description: str
     _, identifier = identifiers(reduced.metadata.get("model_name", ""))
     step = default_step(reduced, options.samples_per_period)
     check = checked_table(reduced, step, native.table_grid, native.table_tolerance)
+    limit = speed_limit(reduced, options)
     data = HeaderData(identifier=identifier, guid="", default_step=step, table=check.table,
-                      nominals=state_nominals(reduced, step))
+                      nominals=state_nominals(reduced, step), speed_limit=limit)
     guid = model_guid(model_header(reduced, data))
     header = model_header(reduced, HeaderData(**{**data.__dict__, "guid": guid}))
     xml = model_description(reduced, identifier, guid, step, options, description)
@@ -424,7 +430,7 @@ def build_native_fmu(reduced: ReducedModel, target: str | Path, description: str
                                     + "\n".join(f"  - {p}" for p in problems))
             if "linux64" in binaries and sys.platform == "linux" and host_platform.machine() in (
                     "x86_64", "AMD64"):
-                binary = check_binary_steps(tmp_fmu, reduced, step,
+                binary = check_binary_steps(tmp_fmu, reduced, step, limit,
                                             tolerance=native.table_tolerance)
                 check = replace(check, binary_error=binary.worst_error)
     return Path(target), check

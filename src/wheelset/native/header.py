@@ -96,6 +96,7 @@ class HeaderData:
     default_step: float  #: [s], the step of ``table``
     table: SpeedTable  #: checked at the default step and the model file's damping
     nominals: np.ndarray  #: nominal magnitude of each state
+    speed_limit: float  #: [rad/s], the largest ``|omega|`` the FMU admits
 
 
 def model_header(reduced: ReducedModel, data: HeaderData) -> str:
@@ -127,6 +128,7 @@ def model_header(reduced: ReducedModel, data: HeaderData) -> str:
         f"#define N_INPUTS {m}",
         f"#define N_OUTPUTS {p}",
         f"#define SPEED_MAX {c_double(reduced.speed_max)} /* {reduced.speed_max!r} rad/s */",
+        f"#define SPEED_LIMIT {c_double(data.speed_limit)} /* {data.speed_limit!r} rad/s */",
         f"#define HAS_STABILITY_THRESHOLD {int(known)}",
         f"#define STABILITY_THRESHOLD {c_double(threshold if known else 0.0)}"
         f" /* {threshold!r} rad/s */",

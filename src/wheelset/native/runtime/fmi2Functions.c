@@ -445,8 +445,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx
                     "fmi2GetDerivatives: nx = %zu, expected %d", nx, N_STATES);
         return fmi2Error;
     }
-    model_derivatives(instance, derivatives);
-    return fmi2OK;
+    return model_derivatives(instance, derivatives);
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {

@@ -277,15 +277,34 @@ static void warn_speed(ModelInstance *instance, const double *phi) {
 
 /* ------------------------------------------------------------------ variables */
 
-static void update_outputs(ModelInstance *instance) {
-    const ModelValues *v = &instance->values;
-    double *y = instance->y;
-    memset(y, 0, sizeof instance->y);
+/* y = C x + D u */
+static void outputs(const ModelInstance *instance, const double *x, const double *u,
+                    double *y) {
+    memset(y, 0, sizeof(double) * N_OUTPUTS);
     for (int j = 0; j < N_STATES; j++)
-        for (int i = 0; i < N_OUTPUTS; i++) y[i] += instance->CT[j * N_OUTPUTS + i] * v->x[j];
+        for (int i = 0; i < N_OUTPUTS; i++) y[i] += instance->CT[j * N_OUTPUTS + i] * x[j];
     for (int j = 0; j < N_INPUTS; j++)
-        for (int i = 0; i < N_OUTPUTS; i++) y[i] += instance->DT[j * N_OUTPUTS + i] * v->u[j];
+        for (int i = 0; i < N_OUTPUTS; i++) y[i] += instance->DT[j * N_OUTPUTS + i] * u[j];
+}
+
+static void update_outputs(ModelInstance *instance) {
+    outputs(instance, instance->values.x, instance->values.u, instance->y);
     instance->outputs_valid = true;
+}
+
+static bool all_finite(const double *values, int count) {
+    for (int i = 0; i < count; i++)
+        if (!isfinite(values[i])) return false;
+    return true;
+}
+
+/* Why a result is not finite: the response of an unstable model has outgrown double
+ * precision, or else what the caller says (the state or the inputs set are too large). */
+static const char *overflow_cause(const ModelInstance *instance, const char *otherwise) {
+    return instance->values.unstable
+               ? "the model is unstable at this speed and its response has outgrown the "
+                 "range of double precision"
+               : otherwise;
 }
 
 void model_values_changed(ModelInstance *instance) {
@@ -297,7 +316,7 @@ void model_check_speed(ModelInstance *instance) {
     warn_speed(instance, NULL);
 }
 
-void model_derivatives(ModelInstance *instance, fmi2Real *dx) {
+fmi2Status model_derivatives(ModelInstance *instance, fmi2Real *dx) {
     use_damping(instance);
     const ModelValues *v = &instance->values;
     for (int i = 0; i < N_STATES; i++) {
@@ -307,6 +326,16 @@ void model_derivatives(ModelInstance *instance, fmi2Real *dx) {
         for (int j = 0; j < N_INPUTS; j++) sum += B[i * N_INPUTS + j] * v->u[j];
         dx[i] = sum;
     }
+    if (!all_finite(dx, N_STATES)) {
+        log_message(instance, fmi2Error, "logStatusError",
+                    "derivatives at t = %g s, omega = %g rad/s are not finite numbers: %s",
+                    v->time, v->omega,
+                    overflow_cause(instance, "the state or the inputs set are too large for "
+                                             "double precision (an explicit integrator "
+                                             "diverges above its stable step size)"));
+        return fmi2Error;
+    }
+    return fmi2OK;
 }
 
 fmi2Status model_get_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Real *value) {
@@ -326,7 +355,7 @@ fmi2Status model_get_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
         *value = v->x[vr - VR_STATES];
     } else if (vr >= VR_DERIVATIVES && vr < VR_DERIVATIVES + N_STATES) {
         if (!instance->derivatives_valid) {
-            model_derivatives(instance, instance->dx);
+            if (model_derivatives(instance, instance->dx) != fmi2OK) return fmi2Error;
             instance->derivatives_valid = true;
         }
         *value = instance->dx[vr - VR_DERIVATIVES];
@@ -353,6 +382,14 @@ fmi2Status model_set_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
         return fmi2Error;
     }
     if (vr == VR_OMEGA) {
+        if (fabs(value) > SPEED_LIMIT * (1.0 + SPEED_TOLERANCE)) {
+            log_message(instance, fmi2Error, "logStatusError",
+                        "value refused, state unchanged: omega = %.10g rad/s is outside the "
+                        "admitted range |omega| <= %g rad/s (%g times the speed range "
+                        "|omega| <= %g rad/s the model was reduced and checked for)",
+                        value, SPEED_LIMIT, SPEED_LIMIT / SPEED_MAX, SPEED_MAX);
+            return fmi2Error;
+        }
         v->omega = value;
     } else if (vr >= VR_INPUTS && vr < VR_INPUTS + N_INPUTS) {
         v->u[vr - VR_INPUTS] = value;
@@ -421,10 +458,25 @@ fmi2Status model_do_step(ModelInstance *instance, fmi2Real h) {
         speed_table_step(table, N_STATES, N_INPUTS, omega, z, x, &instance->work);
     else
         step_apply(phi, N_STATES, N_INPUTS, z, x, &instance->work);
+    /* the outputs now, not at the host's fmi2GetReal: a state or an output that is not
+     * finite refuses the step */
+    double y[N_OUTPUTS];
+    outputs(instance, x, v->u, y);
+    if (!all_finite(x, N_STATES) || !all_finite(y, N_OUTPUTS)) {
+        log_message(instance, fmi2Error, "logStatusError",
+                    "step refused, state unchanged: the step from t = %g s over h = %g s at "
+                    "omega = %g rad/s gives a state or outputs that are not finite numbers: "
+                    "%s", v->time, h, omega,
+                    overflow_cause(instance, "the state or the inputs set are too large for "
+                                             "double precision"));
+        return fmi2Error;
+    }
     v->last_omega = omega;
     v->last_omega_valid = 1;
     memcpy(v->x, x, sizeof x);
+    memcpy(instance->y, y, sizeof y);
     v->time += h;
-    instance->outputs_valid = instance->derivatives_valid = false;
+    instance->outputs_valid = true;
+    instance->derivatives_valid = false;
     return fmi2OK;
 }

@@ -119,7 +119,7 @@ fmi2Status model_get_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
 fmi2Status model_set_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Real value);
 fmi2Status model_exit_initialization(ModelInstance *instance);
 fmi2Status model_do_step(ModelInstance *instance, fmi2Real h);
-void model_derivatives(ModelInstance *instance, fmi2Real *dx);
+fmi2Status model_derivatives(ModelInstance *instance, fmi2Real *dx); /* fmi2Error: not finite */
 void model_values_changed(ModelInstance *instance); /* after a state was restored */
 void model_check_speed(ModelInstance *instance);    /* Model Exchange: speed warnings */
 
