@@ -671,9 +671,64 @@ def _(r):
     return e(r.fastest, 1)
 
 
-@figure("explicit-step", "fmu", EXACT)
+@figure("fastest-step", "fmu", EXACT)
 def _(r):
-    return e(2.0 / r.fastest, 1)  # forward Euler's limit h < 2/|lambda|
+    return e(2.0 / r.fastest, 1)  # forward Euler's limit h < 2/|lambda| of that mode alone
+
+
+@group("euler", 90.0)
+def _euler(sources: Sources) -> SimpleNamespace:
+    """Forward Euler's step limit over the FMU's admitted speeds, as build_fmu.py prints
+    it, for the default model and the variants the README compares."""
+    from wheelset.fmu import reduce_for_fmu, speed_limit
+    from wheelset.model import load_model
+    from wheelset.reduction import ReductionOptions, reduce_model
+    from wheelset.statespace import euler_step_limit_over_speeds
+
+    model = load_model(sources.model)
+
+    def limit(reduced):
+        top = speed_limit(reduced)
+        return euler_step_limit_over_speeds(reduced, np.linspace(-top, top, 401)), top
+
+    default, top = limit(reduce_for_fmu(model))
+    free, _ = limit(reduce_model(model, ReductionOptions(supports="free")).reduced)
+    plain, _ = limit(reduce_model(model, ReductionOptions(static_correction=False)).reduced)
+    return SimpleNamespace(default=default, top=top, free=free, plain=plain)
+
+
+# Eigenvalues of the reduced model, well conditioned at 3 digits (their round-off is
+# eps times the spectral radius, 1e-10 relative).
+@figure("explicit-step", "euler", EXACT)
+def _(r):
+    return e(r.default.step, 1)
+
+
+@figure("explicit-speed", "euler", EXACT)
+def _(r):
+    return f"{r.top:g}"
+
+
+@figure("explicit-mode", "euler", EXACT)
+def _(r):
+    lam = r.default.eigenvalue
+    zeta = -lam.real / abs(lam)
+    def four(v):  # four significant digits, written out
+        return f"{float(f'{v:.4g}'):.0f}"
+
+    return (f"`lambda = {four(lam.real)} +- {four(abs(lam.imag))}i` 1/s "
+            f"({abs(lam.imag) / (2 * np.pi) / 1e3:.0f} kHz, damping ratio {zeta:.2g}) at "
+            f"`omega = {r.default.speed:g}` rad/s")
+
+
+@figure("explicit-step-free", "euler", EXACT)
+def _(r):
+    return e(r.free.step, 1)
+
+
+@figure("explicit-step-plain", "euler", EXACT)
+def _(r):
+    return e(r.plain.step, 1)
 
 
 @figure("fmu-threshold", "fmu", EXACT)
