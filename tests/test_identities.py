@@ -122,6 +122,8 @@ def test_full_model_static_bearing_forces_balance_every_contact_force(default_mo
     full = FullModel(default_model, speed)
     residuals = unit_force_residuals(default_model, full.static(), full.input_names,
                                      full.output_names)
+    # Exact but for the static solve's round-off, eps times K's condition on the elastic
+    # motions at most: measured 4.2e-11.
     assert residuals.max() < 1e-9
 
 
@@ -158,6 +160,7 @@ def test_settled_fmu_bearing_forces_balance_the_contact_forces(default_model, re
     # The moment about the axle is the contact forces' own, -r*(F_x left + F_x right):
     # the bearings take none of it.
     r = [d.rolling_radius for d in default_model.disks]
+    # A few flops on the inputs alone (measured exact).
     assert residual[4] == pytest.approx(-(r[0] * forces[0, 0] + r[1] * forces[1, 0]),
                                         rel=1e-12)
 
@@ -215,6 +218,8 @@ def test_negative_speed_is_the_mirror_image_of_positive_speed(reduced, mirror_ru
     peak = np.abs(minus).max(axis=0)
     moving = peak > 0
     error = np.abs(minus - flip * plus).max(axis=0)
+    # Exact in exact arithmetic; the runs step different matrices, A(-W) and A(+W), 500
+    # steps of a few eps each: measured 4.5e-13 of the peak.
     assert np.all(error[moving] <= 1e-9 * peak[moving]), dict(zip(names, error / peak))
     assert np.all(error[~moving] == 0.0)
     # The identity is not a trivial one: the sign of the speed changes the response.
@@ -274,6 +279,8 @@ def test_bounce_decay_rate_is_the_bearing_damping_over_twice_the_mass(speed):
     lam = modes(system, 10, DENSE).eigenvalues
     _, _, _, alpha, omega_d = bounce_closed_form()
     near = lam[np.argsort(np.abs(lam - complex(-alpha, omega_d)))[:2]]
+    # The axle is not rigid (its bending stiffness is 6000 times the bearings') nor its
+    # mass a point: measured 2.7e-4 off in the decay rate, 5.2e-5 in the frequency.
     np.testing.assert_allclose(-near.real, alpha, rtol=1e-3)
     np.testing.assert_allclose(near.imag, omega_d, rtol=1e-3)
 
@@ -302,6 +309,8 @@ def test_fmu_bounce_step_response_follows_from_the_bearing_damping(bounce_runs, 
     w_dot = static * (k / m) / omega_d * decay * np.sin(omega_d * t)
     bearing = (k * w + c * w_dot) / 2
     d_z = bounce_runs[f"{speed:g}:d_wheel_z"]
+    # The FE bounce's own 2.7e-4 from the closed form (above), through the reduced model:
+    # measured 4.4e-4 of the peak for the bearing forces, 2.3e-4 for the displacement.
     for name in ("F_left_bearing_z", "F_right_bearing_z"):
         got = bounce_runs[f"{speed:g}:{name}"]
         assert np.abs(got - bearing).max() < 1e-3 * np.abs(bearing).max(), name
