@@ -13,11 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg as sla
 
 from wheelset.assembly import assemble, damping_spec, system_at
 from wheelset.campbell import max_growth_rate
 from wheelset.cli import main
-from wheelset.eigen import EigenOptions, modes
+from wheelset.eigen import EigenOptions, modes, state_matrix
 from wheelset.model import parse_model
 from wheelset.sweep import (ResultStore, RunOptions, StudyError, load_study, model_hash,
                             parse_study, run_sweep, run_variant, sensitivities)
@@ -161,12 +162,13 @@ def test_wear_law_of_the_example_removes_a_tread_ring():
     diametral = dm * ((r0**2 + r**2) / 4 + b**2 / 12) + dm * a**2
     for disk in worn.data["disks"]:
         new = base[disk["name"]]
+        # A few flops either way, one subtraction losing a factor 1.5: some eps.
         assert disk["rolling_radius"] == r
         assert disk["mass"] == pytest.approx(new["mass"] - dm, rel=1e-13)
         assert disk["polar_inertia"] == pytest.approx(new["polar_inertia"] - polar, rel=1e-13)
         assert disk["diametral_inertia"] == pytest.approx(new["diametral_inertia"] - diametral,
                                                           rel=1e-13)
-    assert dm == pytest.approx(117.7, abs=0.1)
+    assert dm == pytest.approx(117.7, abs=0.1)  # the figure to its last digit
     assert len(wear.variants()) == 24
 
 
@@ -190,6 +192,8 @@ def test_latin_hypercube_puts_one_sample_in_each_stratum():
     assert not np.array_equal(x, samples("lhs", 20, 4, [("uniform", 2.0, 4.0),
                                                         ("loguniform", 1e8, 1e12)]))
     normal = samples("random", 4000, 1, [("normal", 10.0, 2.0)])[:, 0]
+    # Seeded; 0.1 is 3 standard errors of the mean of 4000 samples (0.032), 4.5 of the
+    # standard deviation's (0.022).
     assert abs(normal.mean() - 10.0) < 0.1 and abs(normal.std() - 2.0) < 0.1
 
 
@@ -223,16 +227,23 @@ def test_frequencies_and_critical_speeds_against_the_eigen_solution(coarse_data)
         found = modes(system_at(matrices, speed, damping), 10, EigenOptions(method="dense"))
         return min(f for f, k in zip(found.frequency_hz, found.kinds) if k == kind)
 
-    assert values["f_forward1_at_300"] == pytest.approx(lowest("forward", 300.0), rel=1e-9)
-    assert values["f_backward1_at_300"] == pytest.approx(lowest("backward", 300.0), rel=1e-9)
-    assert values["f_torsional1_at_0"] == pytest.approx(lowest("torsional", 0.0), rel=1e-9)
+    # Dense against the sweep's Newton (Arnoldi at rest): the dense solver's round-off,
+    # eps*rho (rho = 3.9e8 1/s with the damping), is 2e-10 of the first forward whirl
+    # and measured 0.9 of it, where the old 1e-9 allowed 3.5; 100 eps*rho in Hz.
+    rho = np.abs(sla.eigvals(state_matrix(system_at(matrices, 300.0, damping)))).max()
+    hz = 100 * np.finfo(float).eps * rho / (2 * np.pi)
+    assert values["f_forward1_at_300"] == pytest.approx(lowest("forward", 300.0), abs=hz)
+    assert values["f_backward1_at_300"] == pytest.approx(lowest("backward", 300.0), abs=hz)
+    assert values["f_torsional1_at_0"] == pytest.approx(lowest("torsional", 0.0), abs=hz)
     for name, kind in (("forward1", "forward"), ("backward1", "backward")):
         w = values[f"critical_speed_{name}"]
         # Linear interpolation over 25 rad/s steps of a gently curved branch.
         assert lowest(kind, w) == pytest.approx(w / (2 * np.pi), rel=2e-4)
     threshold = values["stability_threshold"]
+    # The scan's Brent tolerance is 1e-6; the growth rate at 1e-4 off is 1e-3 1/s.
     assert max_growth_rate(matrices, threshold * (1 - 1e-4), damping) < 0
     assert max_growth_rate(matrices, threshold * (1 + 1e-4), damping) > 0
+    # The crossing's interpolation error, as above (measured 1.2e-5).
     assert threshold == pytest.approx(values["critical_speed_forward1"], rel=2e-4)
 
 
@@ -248,9 +259,12 @@ def test_torsion_follows_its_closed_forms_through_the_sweep(coarse_data, tmp_pat
               stability_threshold=False)
     table = run_sweep(s, tmp_path / "g", options=QUIET).table
     f = column(table, "f_torsional1_at_0")
+    # Undamped: round-off eps*rho (rho = 1.4e6 1/s) is 8e-13 of the torsion frequency.
     np.testing.assert_allclose(f / f[1], np.sqrt(column(table, "material.shear_modulus") / g0),
                                rtol=1e-10)
     found = sensitivities({"g": column(table, "material.shear_modulus"), "f": f}, ["g"], ["f"])
+    # A straight line through sqrt(G) over +-2 %: its curvature moves the slope by
+    # delta^2/8 = 5e-5, and leaves 1 - R^2 ~ 1e-8.
     assert found[0].elasticity[0] == pytest.approx(0.5, abs=2e-4)
     assert found[0].r2 > 0.9999
 
@@ -264,6 +278,7 @@ def test_torsion_follows_its_closed_forms_through_the_sweep(coarse_data, tmp_pat
     for w in ("0", "300"):
         d, fd = column(table, f"D_torsional1_at_{w}"), column(table, f"f_torsional1_at_{w}")
         omega_n = 2 * np.pi * fd / np.sqrt(1 - d**2)
+        # Exact for one DOF: the round-off of the eigenvalue alone (measured 4e-12).
         np.testing.assert_allclose(d, b * omega_n / 2, rtol=1e-9)
 
 
@@ -282,9 +297,15 @@ def test_shaft_theory_as_a_string_parameter(coarse_data, tmp_path):
     assert not column(table, "shared_matrices").any()
     for name in ("forward1", "forward2"):
         eb, timoshenko = column(table, f"f_{name}_at_0")
-        assert timoshenko < eb * (1 - 1e-4)
+        assert timoshenko < eb * (1 - 1e-4)  # shear: 5.0e-3 and 2.6e-2 lower (measured)
+    # The same torsion matrices, two eigen-solutions: round-off alone, which differed by
+    # 1.1e-11 with numpy 1.26 (the old 1e-12 failed there); 100 eps*rho of the damped
+    # state matrix (rho = 3.9e8 1/s) is 2e-8 of the 64 Hz mode.
+    model = parse_model(coarse_data)
+    rho = np.abs(sla.eigvals(state_matrix(system_at(assemble(model), 0.0,
+                                                    damping_spec(model))))).max()
     eb, timoshenko = column(table, "f_torsional1_at_0")
-    assert timoshenko == pytest.approx(eb, rel=1e-12)
+    assert timoshenko == pytest.approx(eb, abs=100 * np.finfo(float).eps * rho / (2 * np.pi))
 
 
 def test_pulse_peak_against_the_full_model(coarse_data):
@@ -303,7 +324,9 @@ def test_pulse_peak_against_the_full_model(coarse_data):
     reference = full.response(forces, 1e-4)
     for name in pulse["outputs"]:
         peak = np.abs(reference[:, full.output_names.index(name)]).max()
-        assert record["values"][f"peak_{name}"] == pytest.approx(peak, rel=2e-3)
+        # The reduction's truncation alone (both sampled at the same steps): measured 6e-7
+        # and 1.6e-6 (the old 2e-3 was a thousand times that).
+        assert record["values"][f"peak_{name}"] == pytest.approx(peak, rel=2e-5)
         assert peak > 100.0  # a real response, not two zeros agreeing
     model = parse_model(variant.data)
     response = pulse_response(model, assemble(model), s.quantities.pulse)
@@ -504,6 +527,8 @@ def test_readme_wear_study_figures():
             ("at 300 rad/s {} -> {} N", "peak_F_left_bearing_z", 0)):
         expected = text.format(f"{new[column]:.{digits}f}", f"{worn[column]:.{digits}f}")
         assert expected in readme, (expected, re.findall(text.split("{}")[0] + r"\S+", readme))
+    # The crossing's linear interpolation on the 20 rad/s grid, 8e-6 of it: measured
+    # 3.5e-3 rad/s for the new wheel (the threshold itself is resolved to 1e-6).
     for values in (new, worn):
         assert values["stability_threshold"] == pytest.approx(
             values["critical_speed_forward1"], abs=0.004)
