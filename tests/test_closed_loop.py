@@ -131,8 +131,11 @@ def test_contact_fmu_is_the_contact_law(package):
     for axis, a, kk, cc in (("z", a_z, 2e9, 3e5), ("y", a_y, 5e7, 1e4)):
         rail = a * (np.cos(k * V * t + p) - math.cos(p))
         rate = -a * k * V * np.sin(k * V * t + p)
+        # The same formula at the master's times (sums of steps, a few eps off): round-off
+        # of 1e-19 m; 1e-12 m is 5e-9 of the amplitude.
         np.testing.assert_allclose(result[f"r_{axis}"], rail, atol=1e-12)
         force = kk * (rail - inputs[f"d_{axis}"]) + cc * (rate - inputs[f"v_{axis}"])
+        # A few flops on the same doubles: some eps of the force, far below 1e-9.
         np.testing.assert_allclose(result[f"F_{axis}"], force, rtol=1e-9,
                                    atol=1e-9 * np.abs(force).max())
 
@@ -156,6 +159,7 @@ def test_suspension_fmu_is_the_suspension_law(package):
         rate = np.where(t <= T, params[f"pulse_{axis}"] * w * np.sin(2 * w * t), 0.0)
         expected = -params[f"stiffness_{axis}"] * (inputs[f"d_{axis}"] - f) \
             - params[f"damping_{axis}"] * (inputs[f"v_{axis}"] - rate)
+        # As for the contact: a few flops on the same doubles.
         np.testing.assert_allclose(result[f"F_{axis}"], expected, rtol=1e-9,
                                    atol=1e-9 * np.abs(expected).max())
 
@@ -200,10 +204,13 @@ def test_plumbing(package, runs, master, initial):
     assert set(implied.names) <= set(history.names)
     err, where = worst_column_error(history, implied)
     print(f"\n{master}: largest difference from the implied system {err:.2e} ({where})")
+    # The wheelset FMU steps its speed table, within 1e-12 of the exact step the implied
+    # system takes, 1000 times: 1e-9 at most (measured 2e-12, README).
     assert err < 1e-9, where
     other = coupling_study.implied_history(wheelset, desc,
                                            initial="zero" if initial == "rail" else "rail")
     other = History(other.time[:n], other.names, other.values[:n])
+    # The other initialisation changes the first step's forces: a thousand times 1e-9.
     assert worst_column_error(history, other)[0] > 1e-6
 
 
@@ -234,6 +241,7 @@ def test_convergence_to_the_monolithic_loop(convergence):
           + ", ".join(f"{h:g}: {e:.3e}" for h, e in zip(STEPS, errors))
           + f"; observed order {order:.3f}")
     assert all(a > b for a, b in zip(errors, errors[1:]))
+    # First order; the second-order remainder at these steps: measured 1.07 (README).
     assert 0.85 < order < 1.15
 
 
@@ -276,6 +284,8 @@ def test_largest_stable_step(package, stability):
     print(f"\nlargest stable step {found.step:.4g} s (unstable at {found.unstable_step:.4g} s)"
           f", critical mode {stability.critical_frequency:.1f} Hz; delay limits: "
           + ", ".join(f"{k}: {v:.3g} s" for k, v in stability.predictions.items()))
+    # Measured (README): 237 Hz; the step 1.35 times the contact's 2c/(3k); doubling c_z
+    # 1.73 times the step, doubling k_z 0.54 times it.
     assert found.radius_at_step < 1.0 <= found.radius_at_unstable
     assert STEPS[0] < found.step  # every run of these tests is stable
     assert stability.limiting[1] == "z"
@@ -313,7 +323,7 @@ def test_stable_step_hardly_depends_on_the_wheel_mass(package, stability, defaul
                                                desc.loop)
         ratio = other.bisection.step / stability.bisection.step
         print(f"\nwheel mass x{scale}: {other.bisection.step:.4g} s ({ratio:.3f}x)")
-        assert 0.9 < ratio < 1.1
+        assert 0.9 < ratio < 1.1  # measured about 5 % (README)
 
 
 def test_undamped_contact_springs_on_the_ground_model(default_model):
@@ -331,6 +341,7 @@ def test_undamped_contact_springs_on_the_ground_model(default_model):
     fb = cosim.feedback(wheelset, loop)
     radii = [cosim.spectral_radius(wheelset, fb, h) for h in (5e-5, 1e-4, 5e-4)]
     print(f"\nspectral radii at 5e-5, 1e-4, 5e-4 s: {radii}")
+    # Measured 1.0002 and 1.055 (README; its figure to the digit it prints).
     assert radii[0] < 1.0 < radii[1] < 1.001
     assert radii[2] == pytest.approx(1.055, abs=0.002)
 
@@ -355,4 +366,5 @@ def test_readme_states_the_largest_stable_step(stability):
     match = re.search(r"largest stable communication step[^0-9]*([0-9.]+)e-0?([0-9])", text)
     assert match, "README: no largest stable communication step stated"
     stated = float(f"{match.group(1)}e-{match.group(2)}")
+    # Three digits in the README (6e-4) and the bisection's own tolerance.
     assert stated == pytest.approx(stability.bisection.step, rel=0.01)

@@ -53,6 +53,8 @@ def test_fmpy_simulation_matches_the_reduced_model(built_fmu, reduced_for_fmu, t
                output_interval=H, input=constant_input(steps * H, omega=300.0, **FORCE))
     result = run_scenario(job, tmp_path)
     got = outputs_of(result, reduced_for_fmu)[1:]
+    # Here and below: the FMU steps its speed table, within 1e-12 of the exact step
+    # (2.1e-13 for this model), 200 times: 2e-10 at most (3.5e-12 over 400, in Python).
     assert close(got, reference(reduced_for_fmu, 300.0, FORCE, steps), 0).max() < 1e-9
 
 
@@ -66,6 +68,7 @@ def test_changing_a_damping_parameter_re_derives_the_damping(built_fmu, reduced_
     got = outputs_of(run_scenario(job, tmp_path), reduced_for_fmu)[1:]
     changed = reduced_for_fmu.with_damping(reduced_for_fmu.damping_mass_coefficient, b)
     assert close(got, reference(changed, 300.0, FORCE, steps), 0).max() < 1e-9
+    # Doubling b changes the response far beyond the table's error.
     assert close(got, reference(reduced_for_fmu, 300.0, FORCE, steps), 0).max() > 1e-3
 
 
@@ -95,6 +98,8 @@ def test_variable_step_size_is_exact(built_fmu, tmp_path):
                inputs={"omega": 400.0, **FORCE})
     r = run_scenario(job, tmp_path)
     scale = np.abs(r["equal_end"]).max()
+    # Each size steps its own table or the exact exponential, within 1e-12 of exact: 30
+    # steps of it, 3e-11 at most.
     np.testing.assert_allclose(r["varying_end"], r["equal_end"], atol=1e-9 * scale)
 
 
@@ -245,7 +250,7 @@ def test_fmpy_command_line_simulates_the_fmu(built_fmu, tmp_path):
     header = lines[0]
     assert '"d_left_wheel_z"' in header and '"F_right_bearing_z"' in header
     # The default experiment runs 0 .. 1 s: the file is complete when its last row is there.
-    assert float(lines[-1].split(",")[0]) == pytest.approx(1.0)
+    assert float(lines[-1].split(",")[0]) == pytest.approx(1.0)  # as printed: rel 1e-6
     if done.returncode in _ABORTS and _TEARDOWN_TRACE.search(done.stderr):
         # The simulation finished and wrote its whole result; the process then died in
         # the pythonfmu wrapper's teardown at interpreter exit, which fmpy's command line
@@ -263,6 +268,7 @@ def test_time_domain_validation_meets_every_target(built_fmu, reduced_for_fmu, t
                           model=str(ROOT / "models" / "ru1sh_wheelset.toml")), tmp_path)
     assert bool(r["passed"]), r["table"]
     assert len(r["speeds"]) == 4  # 0, max/2, above the threshold, max
+    # The validation's own targets (ValidationOptions).
     assert float(r["worst_frequency"]) < 1e-3 and float(r["worst_decay"]) < 1e-2
 
 

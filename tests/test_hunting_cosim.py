@@ -38,9 +38,12 @@ STOP_TIME = 0.6
 #: Free response used for the identification: from this time [s], one sample in
 #: DECIMATION steps.
 FREE_FROM, DECIMATION = 0.05, 100
-RATE_TOLERANCE = 5e-2  # relative, on the real part of the hunting eigenvalue
+#: Relative, on the real part of the hunting eigenvalue: measured 3.0 and 4.2 % (README),
+#: the journal-chord yaw and gravity at the contact point that the package's inputs use.
+RATE_TOLERANCE = 5e-2
 #: Against the monolithic model with the co-simulation's inputs (journal yaw and
-#: lateral, gravity at the contact point): the coupling's own error.
+#: lateral, gravity at the contact point): the coupling's own error, measured 0.2 and
+#: 0.7 % (README).
 COUPLING_TOLERANCE = 1.5e-2
 
 
@@ -180,13 +183,15 @@ def test_cosimulated_hunting_rate_is_the_monolithic_eigenvalue(runs, factor):
     assert np.sign(dominant.real) == np.sign(mono.real) == (1 if factor > 1 else -1)
     assert abs(dominant.real - mono.real) <= RATE_TOLERANCE * abs(mono.real)
     assert abs(dominant.real - same_inputs.real) <= COUPLING_TOLERANCE * abs(same_inputs.real)
-    assert abs(dominant.imag - mono.imag) <= 1e-2 * mono.imag
+    assert abs(dominant.imag - mono.imag) <= 1e-2 * mono.imag  # measured 0.4 % (README)
     # the envelope itself: the amplitude over the last tenth against the first tenth
     # after the pulse, as the identified rate predicts to 10 %
     n = len(free) // 10
     early, late = (np.abs(samples[free][s]).max() for s in (slice(0, n), slice(-n, None)))
     expected = np.exp(mono.real * (history.time[free][-n] - history.time[free][0]))
     assert (late > early) == (factor > 1)
+    # Each maximum may sit anywhere in its 55 ms window (under one 70 ms period), over
+    # which the envelope changes by up to exp(10.8 * 0.055) = 1.8: a factor 2.
     assert 0.5 * expected < late / early < 2.0 * expected
 
 
@@ -229,7 +234,7 @@ def test_rolling_contact_law_is_the_hunting_model():
     f = track.rolling_contact_force(p, -speed / 0.5, v_x, v_y, d_z, y, yaw)
     expected = (-2e6 * (v_x / speed + 0.3 * y / 0.5),
                 -3e6 * (v_y / speed - yaw) - 1e5 * 0.3 / 1.5 * y, -1e9 * d_z)
-    np.testing.assert_allclose(f, expected, rtol=1e-14)
+    np.testing.assert_allclose(f, expected, rtol=1e-14)  # a few flops: some eps
     with pytest.raises(ValueError, match="forward travel"):
         track.rolling_contact_force(p, 1.0, v_x, v_y, d_z, y, yaw)
 
@@ -245,5 +250,6 @@ def test_hunting_description_connects_the_yaw_and_the_journals():
         for axis in "xyz":
             assert (c, f"F_{axis}", "wheelset", f"F_{wheel}_{axis}") in links
     assert desc.contacts["left_wheel"].side == 1.0 and desc.contacts["right_wheel"].side == -1.0
+    # Differences of the model file's positions (a few eps); pytest's default rel 1e-6.
     assert desc.contacts["left_wheel"].semi_distance == pytest.approx(0.79)
     assert desc.contacts["left_wheel"].journal_span == pytest.approx(2.128 - 0.088)

@@ -216,6 +216,9 @@ def test_native_equals_pythonfmu_and_exact_steps(native_fmu, built_fmu, reduced_
                    input=signal)
         results[name] = outputs_of(run_scenario(job, tmp_path), reduced_for_fmu)[1:]
     reference = exact_outputs(reduced_for_fmu, speeds, forces)
+    # Here and below: speed tables within 1e-12 of the exact step (2.1e-13 for this
+    # model), 400 steps: the Python table stepper is 3.5e-12 (constant) and 2.6e-11
+    # (run-up) from the exact steps (measured).
     assert relative(results["native"], results["pythonfmu"]).max() < 1e-10
     assert relative(results["native"], reference).max() < 1e-10
     assert np.abs(reference).max() > 0
@@ -272,6 +275,7 @@ def test_variable_step_sizes_are_exact(native_fmu, reduced_for_fmu, tmp_path):  
         x = e[:n, :n] @ x + e[:n, n:] @ u
     expected = reduced_for_fmu.C @ x + reduced_for_fmu.D @ u
     scale = np.abs(expected).max()
+    # Each size its own table or exponential, within 1e-12 of exact: 30 steps, 3e-11.
     np.testing.assert_allclose(r["varying_end"], expected, atol=1e-10 * scale)
 
 
@@ -285,6 +289,7 @@ def test_changing_a_damping_parameter_re_derives_the_damping(native_fmu, reduced
     got = outputs_of(run_scenario(job, tmp_path), reduced_for_fmu)[1:]
     changed = reduced_for_fmu.with_damping(reduced_for_fmu.damping_mass_coefficient, b)
     assert relative(got, exact_outputs(changed, speeds, forces)).max() < 1e-10
+    # Doubling b changes the response far beyond the tables' error.
     assert relative(got, exact_outputs(reduced_for_fmu, speeds, forces)).max() > 1e-3
 
 
@@ -435,7 +440,7 @@ def test_the_build_checks_the_compiled_binarys_steps(native_fmu, native_build,
     from wheelset.fmu import FmuBuildError
     from wheelset.native.build import check_binary_steps
 
-    assert native_build[1].binary_error <= 1e-12
+    assert native_build[1].binary_error <= 1e-12  # TABLE_TOLERANCE, the build's own check
     other = reduced_for_fmu.with_damping(0.0, 4e-4)  # not the model the binary steps
     with pytest.raises(FmuBuildError, match="differ from the exact steps"):
         check_binary_steps(native_fmu, other, H, speeds=5)
@@ -452,7 +457,7 @@ def test_fmpy_command_line_simulates_it(native_fmu, tmp_path, fmi_type):
     assert done.returncode == 0, done.stderr
     lines = csv.read_text().splitlines()
     assert '"d_left_wheel_z"' in lines[0]
-    assert float(lines[-1].split(",")[0]) == pytest.approx(0.05)
+    assert float(lines[-1].split(",")[0]) == pytest.approx(0.05)  # as printed: rel 1e-6
 
 
 def test_above_the_speed_range_each_step_is_an_exact_matrix_exponential(
@@ -463,6 +468,7 @@ def test_above_the_speed_range_each_step_is_an_exact_matrix_exponential(
     job = dict(scenario="simulate", fmu=str(native_fmu), stop_time=steps * H,
                output_interval=H, input=signal)
     got = outputs_of(run_scenario(job, tmp_path), reduced_for_fmu)[1:]
+    # Two matrix exponentials of each step, a few eps of it apart, 200 steps.
     assert relative(got, exact_outputs(reduced_for_fmu, speeds, forces)).max() < 1e-10
 
 
@@ -520,6 +526,8 @@ def test_c_matrix_exponential_equals_scipy(c_expm, norm):
     if norm > 100:
         A -= 1.1 * norm * np.eye(12)  # a decaying system: exp stays representable
     expected = sla.expm(A)
+    # Both Pade approximants of the same degree with the same scaling: a few eps of the
+    # largest entry each (1e-14 is 45 eps).
     np.testing.assert_allclose(c_expm(A), expected, rtol=0, atol=1e-14 * np.abs(expected).max())
 
 

@@ -28,7 +28,7 @@ STEPS = 500
 PULSE_STEPS = 10
 SPEEDS = (-300.0, 0.0, 300.0)
 SIGNALS = ("held", "pulse")
-TOLERANCE = 2e-3
+TOLERANCE = 2e-3  # the target of the module docstring: above the truncation error
 #: One contact force of each direction on each wheel, all different [N].
 FORCE = dict(zip(FORCES, (1.0e3, 5.0e3, -2.0e4, -2.0e3, -3.0e3, -1.5e4)),
              T_left_wheel=2.0e3, T_right_wheel=-1.2e3)
@@ -135,6 +135,6 @@ def test_the_dampers_carry_a_large_part_of_the_bearing_force(variant):
             if name.startswith("F_") and name[-1] in "xz"]
     fraction = share[rows] / total[rows]
     if variant["name"] == "damped_bearings":
-        assert fraction.min() > 0.1
+        assert fraction.min() > 0.1  # measured 0.34 to 0.62
     else:
         assert fraction.max() == 0.0
