@@ -358,7 +358,7 @@ def test_reduced_loop_poles_are_the_finite_element_loop_poles(package):
         reduced = coupled.close_loop(wheelset_of(package, omega), d.loop).eigenvalues()
         match = match_eigenvalues(fe, reduced)
         assert np.all(match >= 0)
-        np.testing.assert_allclose(reduced[match], fe, rtol=1e-6)
+        np.testing.assert_allclose(reduced[match], fe, rtol=1e-6)  # the reduction's truncation
 
 
 def test_readme_states_the_largest_stable_step(stability):

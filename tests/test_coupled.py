@@ -125,7 +125,7 @@ def test_static_equilibrium_and_rigid_estimate(coarse):
     kc, ks = CONTACT.vertical_stiffness, SUSPENSION.stiffness_z
     rigid = delta * kc / (kc + ks)
     for b in loop.suspensions:
-        assert out[f"d_{b}_z"] == pytest.approx(rigid, rel=1e-2)
+        assert out[f"d_{b}_z"] == pytest.approx(rigid, rel=1e-2)  # the bending: 2.9e-3
         assert out[f"{b}.F_z"] == pytest.approx(-ks * out[f"d_{b}_z"], rel=1e-12)  # 1 flop
 
 
@@ -210,7 +210,7 @@ def test_rail_starts_at_zero_and_its_rate_is_the_derivative():
     V = 50.0
     t = np.linspace(0.0, 0.01, 20001)
     r = rail.position(t, V * t)
-    assert np.abs(r[0]).max() < 1e-15
+    assert np.abs(r[0]).max() < 1e-15  # differences of equal terms: an ulp of 1e-4 m
     rate = rail.rate(t, V * t, V)
     numeric = np.gradient(r, t, axis=0)
     inside = slice(2, -2)

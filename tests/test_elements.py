@@ -85,6 +85,7 @@ def test_mass_is_the_consistent_mass_with_rotary_inertia(element):
     M, l = element["M"], LENGTH
     rho_a, rho_j = RHO * SECTION.area, RHO * SECTION.second_moment
     expected = rho_a * hermite_mass(l) + rho_j * rotary_inertia(l)
+    # As for K (measured 3.1 eps).
     np.testing.assert_allclose(block(M, V_PLANE), expected, rtol=1e-12)
     np.testing.assert_allclose(block(M, W_PLANE), T @ expected @ T, rtol=1e-12)
     assert M[V, V] == pytest.approx(156 * rho_a * l / 420 + 36 * rho_j / (30 * l),
@@ -94,6 +95,7 @@ def test_mass_is_the_consistent_mass_with_rotary_inertia(element):
 def test_axial_and_torsion_are_linear_rods(element):
     M, K, l = element["M"], element["K"], LENGTH
     axial, torsion = [U, 6 + U], [PHI, 6 + PHI]
+    # As for K (measured 2 eps).
     np.testing.assert_allclose(block(K, axial), E * SECTION.area * linear_stiffness(l),
                                rtol=1e-12)
     np.testing.assert_allclose(block(K, torsion),
@@ -118,6 +120,7 @@ def test_gyroscopic_matrix_couples_the_planes_with_the_polar_rotary_inertia(elem
     with rho*Jp in place of rho*J, between the w-plane rows and the v-plane columns."""
     Gm = element["G"]
     expected = -RHO * SECTION.polar_moment * T @ rotary_inertia(LENGTH)
+    # As for K (measured 5.5 eps).
     np.testing.assert_allclose(block(Gm, W_PLANE, V_PLANE), expected, rtol=1e-12)
     np.testing.assert_allclose(block(Gm, V_PLANE, W_PLANE), -expected.T, rtol=1e-12)
     assert not block(Gm, V_PLANE).any() and not block(Gm, W_PLANE).any()

@@ -211,6 +211,7 @@ def test_two_different_wheelset_fmus_in_one_process(built_fmu, reduced_for_fmu, 
     r = run_scenario(job, tmp_path)
     for key, model in (("a", reduced_for_fmu), ("b", other)):
         got = outputs_of(r, model, f"{key}:")[1:]
+        # Each model's table, 100 steps (see the first test).
         assert close(got, reference(model, 300.0, FORCE, steps), 0).max() < 1e-9, key
 
 
@@ -226,6 +227,7 @@ def test_libcosim_front_and_rear_match_fmpy(built_fmu, reduced_for_fmu, tmp_path
                                      stop_time=steps * H, output_interval=H,
                                      start_values=values), tmp_path)
         expected = outputs_of(fmpy_run, reduced_for_fmu)[1:]
+        # One FMU's steps under two masters: the same table steps (see the first test).
         assert close(cosim[name], expected, 0).max() < 1e-9, name
     assert np.abs(cosim["front"] - cosim["rear"]).max() > 0
 

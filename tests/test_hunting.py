@@ -200,6 +200,7 @@ def test_flexibility_lowers_the_critical_speed(critical_speeds):
     """The axle's torsion and bending lower the hunting speed by about 0.15 %, far
     more than the mesh and reduction errors below."""
     difference = critical_speeds["flexible"] - critical_speeds["rigid"]
+    # Measured -1.50e-3; the mesh and reduction errors are below 1e-7 (next test).
     assert -3e-3 < difference / critical_speeds["rigid"] < -1e-3
 
 

@@ -288,6 +288,7 @@ def test_changing_a_damping_parameter_re_derives_the_damping(native_fmu, reduced
                output_interval=H, input=signal, start_values={"damping_stiffness_coefficient": b})
     got = outputs_of(run_scenario(job, tmp_path), reduced_for_fmu)[1:]
     changed = reduced_for_fmu.with_damping(reduced_for_fmu.damping_mass_coefficient, b)
+    # The re-derived model's tables, 200 steps (see the first fmpy test).
     assert relative(got, exact_outputs(changed, speeds, forces)).max() < 1e-10
     # Doubling b changes the response far beyond the tables' error.
     assert relative(got, exact_outputs(reduced_for_fmu, speeds, forces)).max() > 1e-3
@@ -363,6 +364,7 @@ def test_libcosim_runs_two_instances(native_fmu, reduced_for_fmu, tmp_path):  # 
     for name, values in starts.items():
         u = np.array([values.get(n, 0.0) for n in reduced_for_fmu.input_names])
         expected = exact_outputs(reduced_for_fmu, [values["omega"]] * steps, [u] * steps)
+        # Table steps, 200 of them (see the first fmpy test).
         assert relative(cosim[name], expected).max() < 1e-10, name
 
 
@@ -382,6 +384,7 @@ def test_two_different_native_wheelset_fmus_in_one_process(native_fmu, reduced_f
     u = np.array([FORCE.get(n, 0.0) for n in reduced_for_fmu.input_names])
     for key, model in (("a", reduced_for_fmu), ("b", other)):
         expected = exact_outputs(model, [300.0] * steps, [u] * steps)
+        # Each model's table steps, 100 of them (see the first fmpy test).
         assert relative(outputs_of(r, model, f"{key}:")[1:], expected).max() < 1e-10, key
 
 
