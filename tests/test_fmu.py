@@ -53,6 +53,8 @@ def test_fmpy_simulation_matches_the_reduced_model(built_fmu, reduced_for_fmu, t
                output_interval=H, input=constant_input(steps * H, omega=300.0, **FORCE))
     result = run_scenario(job, tmp_path)
     got = outputs_of(result, reduced_for_fmu)[1:]
+    # Here and below: the FMU steps its speed table, within 1e-12 of the exact step
+    # (2.1e-13 for this model), 200 times: 2e-10 at most (3.5e-12 over 400, in Python).
     assert close(got, reference(reduced_for_fmu, 300.0, FORCE, steps), 0).max() < 1e-9
 
 
@@ -66,6 +68,7 @@ def test_changing_a_damping_parameter_re_derives_the_damping(built_fmu, reduced_
     got = outputs_of(run_scenario(job, tmp_path), reduced_for_fmu)[1:]
     changed = reduced_for_fmu.with_damping(reduced_for_fmu.damping_mass_coefficient, b)
     assert close(got, reference(changed, 300.0, FORCE, steps), 0).max() < 1e-9
+    # Doubling b changes the response far beyond the table's error.
     assert close(got, reference(reduced_for_fmu, 300.0, FORCE, steps), 0).max() > 1e-3
 
 
@@ -95,6 +98,8 @@ def test_variable_step_size_is_exact(built_fmu, tmp_path):
                inputs={"omega": 400.0, **FORCE})
     r = run_scenario(job, tmp_path)
     scale = np.abs(r["equal_end"]).max()
+    # Each size steps its own table or the exact exponential, within 1e-12 of exact: 30
+    # steps of it, 3e-11 at most.
     np.testing.assert_allclose(r["varying_end"], r["equal_end"], atol=1e-9 * scale)
 
 
@@ -206,6 +211,7 @@ def test_two_different_wheelset_fmus_in_one_process(built_fmu, reduced_for_fmu, 
     r = run_scenario(job, tmp_path)
     for key, model in (("a", reduced_for_fmu), ("b", other)):
         got = outputs_of(r, model, f"{key}:")[1:]
+        # Each model's table, 100 steps (see the first test).
         assert close(got, reference(model, 300.0, FORCE, steps), 0).max() < 1e-9, key
 
 
@@ -221,6 +227,7 @@ def test_libcosim_front_and_rear_match_fmpy(built_fmu, reduced_for_fmu, tmp_path
                                      stop_time=steps * H, output_interval=H,
                                      start_values=values), tmp_path)
         expected = outputs_of(fmpy_run, reduced_for_fmu)[1:]
+        # One FMU's steps under two masters: the same table steps (see the first test).
         assert close(cosim[name], expected, 0).max() < 1e-9, name
     assert np.abs(cosim["front"] - cosim["rear"]).max() > 0
 
@@ -266,6 +273,7 @@ def test_time_domain_validation_meets_every_target(built_fmu, reduced_for_fmu, t
                           model=str(ROOT / "models" / "ru1sh_wheelset.toml")), tmp_path)
     assert bool(r["passed"]), r["table"]
     assert len(r["speeds"]) == 4  # 0, max/2, above the threshold, max
+    # The validation's own targets (ValidationOptions).
     assert float(r["worst_frequency"]) < 1e-3 and float(r["worst_decay"]) < 1e-2
 
 

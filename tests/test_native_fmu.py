@@ -192,6 +192,9 @@ def test_native_equals_pythonfmu_and_exact_steps(native_fmu, built_fmu, reduced_
                    input=signal)
         results[name] = outputs_of(run_scenario(job, tmp_path), reduced_for_fmu)[1:]
     reference = exact_outputs(reduced_for_fmu, speeds, forces)
+    # Here and below: speed tables within 1e-12 of the exact step (2.1e-13 for this
+    # model), 400 steps: the Python table stepper is 3.5e-12 (constant) and 2.6e-11
+    # (run-up) from the exact steps (measured).
     assert relative(results["native"], results["pythonfmu"]).max() < 1e-10
     assert relative(results["native"], reference).max() < 1e-10
     assert np.abs(reference).max() > 0
@@ -248,6 +251,7 @@ def test_variable_step_sizes_are_exact(native_fmu, reduced_for_fmu, tmp_path):  
         x = e[:n, :n] @ x + e[:n, n:] @ u
     expected = reduced_for_fmu.C @ x + reduced_for_fmu.D @ u
     scale = np.abs(expected).max()
+    # Each size its own table or exponential, within 1e-12 of exact: 30 steps, 3e-11.
     np.testing.assert_allclose(r["varying_end"], expected, atol=1e-10 * scale)
 
 
@@ -260,7 +264,9 @@ def test_changing_a_damping_parameter_re_derives_the_damping(native_fmu, reduced
                output_interval=H, input=signal, start_values={"damping_stiffness_coefficient": b})
     got = outputs_of(run_scenario(job, tmp_path), reduced_for_fmu)[1:]
     changed = reduced_for_fmu.with_damping(reduced_for_fmu.damping_mass_coefficient, b)
+    # The re-derived model's tables, 200 steps (see the first fmpy test).
     assert relative(got, exact_outputs(changed, speeds, forces)).max() < 1e-10
+    # Doubling b changes the response far beyond the tables' error.
     assert relative(got, exact_outputs(reduced_for_fmu, speeds, forces)).max() > 1e-3
 
 
@@ -334,6 +340,7 @@ def test_libcosim_runs_two_instances(native_fmu, reduced_for_fmu, tmp_path):  # 
     for name, values in starts.items():
         u = np.array([values.get(n, 0.0) for n in reduced_for_fmu.input_names])
         expected = exact_outputs(reduced_for_fmu, [values["omega"]] * steps, [u] * steps)
+        # Table steps, 200 of them (see the first fmpy test).
         assert relative(cosim[name], expected).max() < 1e-10, name
 
 
@@ -353,6 +360,7 @@ def test_two_different_native_wheelset_fmus_in_one_process(native_fmu, reduced_f
     u = np.array([FORCE.get(n, 0.0) for n in reduced_for_fmu.input_names])
     for key, model in (("a", reduced_for_fmu), ("b", other)):
         expected = exact_outputs(model, [300.0] * steps, [u] * steps)
+        # Each model's table steps, 100 of them (see the first fmpy test).
         assert relative(outputs_of(r, model, f"{key}:")[1:], expected).max() < 1e-10, key
 
 
@@ -411,7 +419,7 @@ def test_the_build_checks_the_compiled_binarys_steps(native_fmu, native_build,
     from wheelset.fmu import FmuBuildError
     from wheelset.native.build import check_binary_steps
 
-    assert native_build[1].binary_error <= 1e-12
+    assert native_build[1].binary_error <= 1e-12  # TABLE_TOLERANCE, the build's own check
     from wheelset.fmu import speed_limit
 
     other = reduced_for_fmu.with_damping(0.0, 4e-4)  # not the model the binary steps
@@ -430,7 +438,7 @@ def test_fmpy_command_line_simulates_it(native_fmu, tmp_path, fmi_type):
     assert done.returncode == 0, done.stderr
     lines = csv.read_text().splitlines()
     assert '"d_left_wheel_z"' in lines[0]
-    assert float(lines[-1].split(",")[0]) == pytest.approx(0.05)
+    assert float(lines[-1].split(",")[0]) == pytest.approx(0.05)  # as printed: rel 1e-6
 
 
 @pytest.mark.parametrize("speed, unstable", [(300.0, False), (600.0, True)],
@@ -487,6 +495,8 @@ def test_c_matrix_exponential_equals_scipy(c_expm, norm):
     if norm > 100:
         A -= 1.1 * norm * np.eye(12)  # a decaying system: exp stays representable
     expected = sla.expm(A)
+    # Both Pade approximants of the same degree with the same scaling: a few eps of the
+    # largest entry each (1e-14 is 45 eps).
     np.testing.assert_allclose(c_expm(A), expected, rtol=0, atol=1e-14 * np.abs(expected).max())
 
 

@@ -102,10 +102,10 @@ def summary(study, outcome, folder: Path, plots: bool = True) -> str:
     lines = [f"{outcome.variants} variants: {int(ok.sum())} ok, {int((~ok).sum())} failed "
              f"or invalid, {outcome.missing} missing; {outcome.computed} computed now, "
              f"results {outcome.path}"]
-    for index, error in zip(table["variant"].to_pylist(), table["error"].to_pylist()):
-        if error:
-            lines.append(f"  variant {index}: {error.splitlines()[0]}"
-                         + (" ..." if "\n" in error else ""))
+    for index, failure in zip(table["variant"].to_pylist(), table["error"].to_pylist()):
+        if failure:
+            lines.append(f"  variant {index}: {failure.splitlines()[0]}"
+                         + (" ..." if "\n" in failure else ""))
     if ok.any():
         lines.append("\n| quantity | unit | min | max |\n|---|---|---|---|")
         for q in quantities:
