@@ -46,9 +46,9 @@ from .reduction import ReductionOptions, reduce_model, reduced_stability_thresho
 from .statespace import ReducedModel
 
 #: Where the slave template is looked for: beside the package in a source checkout,
-#: then in the working directory (an installed package run from the checkout).
+#: then inside an installed package (``fmu_src/`` ships as ``wheelset.slaves``).
 SLAVE_TEMPLATES = (Path(__file__).resolve().parents[2] / "fmu_src" / "wheelset_slave.py",
-                   Path("fmu_src") / "wheelset_slave.py")
+                   Path(__file__).resolve().parent / "slaves" / "wheelset_slave.py")
 MODEL_FILE = "reduced_model.npz"
 _TEMPLATE_CLASS = "class WheelsetSlave(Fmi2Slave):"
 _TEMPLATE_INTERFACE = 'INTERFACE = json.loads("{}")  # written by the build'
