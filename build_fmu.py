@@ -27,8 +27,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 # The reduced model's matrices are small and dense: threaded BLAS gains nothing on them,
 # and threaded OpenBLAS on a busy machine makes one matrix exponential 50 times slower.
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -39,8 +37,8 @@ from wheelset import statespace  # noqa: E402
 from wheelset.assembly import SUPPORTS  # noqa: E402
 from wheelset.commandline import add_quiet, error, reported  # noqa: E402
 from wheelset.fileio import atomic_path, write_text  # noqa: E402
-from wheelset.fmu import (BACKENDS, build, default_step, identifiers,  # noqa: E402
-                          reduce_for_fmu, run_then_exit, speed_limit)
+from wheelset.fmu import (BACKENDS, build, default_step, euler_limit,  # noqa: E402
+                          identifiers, reduce_for_fmu, run_then_exit, speed_limit)
 from wheelset.fmu_validation import markdown, table, validate  # noqa: E402
 from wheelset.model import load_model  # noqa: E402
 from wheelset.plots import validation as plots  # noqa: E402
@@ -67,11 +65,9 @@ def parse(argv):
     return parser.parse_args(argv)
 
 
-def euler_report(reduced, speeds: int = 401) -> str:
+def euler_report(reduced) -> str:
     """The forward-Euler step limit of Model Exchange over the admitted speed range."""
-    limit = speed_limit(reduced)
-    euler = statespace.euler_step_limit_over_speeds(
-        reduced, np.linspace(-limit, limit, speeds))
+    limit, euler = speed_limit(reduced), euler_limit(reduced)
     left_out = (f"; eigenvalues damped less than zeta = {statespace.MARGINAL_DAMPING:g} "
                 "(undamped, growing or at a stability threshold) left out"
                 if euler.marginal else "")

@@ -680,21 +680,16 @@ def _(r):
 def _euler(sources: Sources) -> SimpleNamespace:
     """Forward Euler's step limit over the FMU's admitted speeds, as build_fmu.py prints
     it, for the default model and the variants the README compares."""
-    from wheelset.fmu import reduce_for_fmu, speed_limit
+    from wheelset.fmu import euler_limit, reduce_for_fmu, speed_limit
     from wheelset.model import load_model
     from wheelset.reduction import ReductionOptions, reduce_model
-    from wheelset.statespace import euler_step_limit_over_speeds
 
     model = load_model(sources.model)
-
-    def limit(reduced):
-        top = speed_limit(reduced)
-        return euler_step_limit_over_speeds(reduced, np.linspace(-top, top, 401)), top
-
-    default, top = limit(reduce_for_fmu(model))
-    free, _ = limit(reduce_model(model, ReductionOptions(supports="free")).reduced)
-    plain, _ = limit(reduce_model(model, ReductionOptions(static_correction=False)).reduced)
-    return SimpleNamespace(default=default, top=top, free=free, plain=plain)
+    reduced = reduce_for_fmu(model)
+    free = reduce_model(model, ReductionOptions(supports="free")).reduced
+    plain = reduce_model(model, ReductionOptions(static_correction=False)).reduced
+    return SimpleNamespace(default=euler_limit(reduced), top=speed_limit(reduced),
+                           free=euler_limit(free), plain=euler_limit(plain))
 
 
 # Eigenvalues of the reduced model, well conditioned at 3 digits (their round-off is

@@ -73,6 +73,11 @@ _SCHEMA_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefini
                  "ModelVariables", "ModelStructure")
 
 
+#: Output points a host is assumed to allow a run (fmpy doubles its output interval,
+#: starting from the default experiment's ``stepSize``, until a run has at most 1000).
+EXPERIMENT_STEPS = 1000
+
+
 @dataclass(frozen=True)
 class FmuOptions:
     """Choices of the FMU build.
@@ -95,7 +100,7 @@ class FmuOptions:
     """
 
     samples_per_period: float = 20.0
-    experiment_steps: int = 1000
+    experiment_steps: int = EXPERIMENT_STEPS
     tolerance: float = 1e-7
     speed_limit_factor: float = 2.0
     feedthrough_tolerance: float = 0.0
@@ -154,11 +159,6 @@ def default_step(reduced: ReducedModel, samples_per_period: float = 20.0) -> flo
     return max(m for m in (1.0, 2.0, 5.0) if m * decade <= h * (1 + 1e-12)) * decade
 
 
-#: Output points a host is assumed to allow a run (fmpy doubles its output interval,
-#: starting from the default experiment's ``stepSize``, until a run has at most 1000).
-EXPERIMENT_STEPS = 1000
-
-
 def default_experiment(step: float, steps: int = EXPERIMENT_STEPS,
                        tolerance: float | None = None) -> dict[str, str]:
     """The attributes of a model description's ``DefaultExperiment``: ``stepSize`` the
@@ -194,6 +194,16 @@ def speed_limit(reduced: ReducedModel, options: FmuOptions = FmuOptions()) -> fl
     than extrapolate the reduced model without end.
     """
     return options.speed_limit_factor * reduced.speed_max
+
+
+def euler_limit(reduced: ReducedModel, options: FmuOptions = FmuOptions(),
+                speeds: int = 401) -> statespace.EulerLimit:
+    """Forward Euler's step limit of the FMU's Model Exchange over its admitted speeds,
+    ``speeds`` of them evenly over ``[-speed_limit, speed_limit]``
+    (:func:`wheelset.statespace.euler_step_limit_over_speeds`)."""
+    limit = speed_limit(reduced, options)
+    return statespace.euler_step_limit_over_speeds(reduced,
+                                                   np.linspace(-limit, limit, speeds))
 
 
 def omega_bounds(reduced: ReducedModel, options: FmuOptions = FmuOptions()) -> dict[str, str]:
