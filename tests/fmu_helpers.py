@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import zipfile
@@ -38,6 +39,53 @@ def run_scenario(job: dict, workdir: Path, timeout: float = 240.0) -> dict:
     with np.load(result_file) as data:
         return {k: (str(data[k]) if data[k].dtype.kind == "U" and data[k].ndim == 0
                     else data[k]) for k in data.files}
+
+
+#: Exit statuses of a process killed by SIGABRT (shell and subprocess forms).
+_ABORTS = {134, -6}
+#: What glibc prints when the pythonfmu wrapper's exit-time destructors find the heap
+#: corrupted (README, "What a host needs").
+_TEARDOWN_TRACE = re.compile(r"free\\(\\)|corrupted (double-linked list|unsorted chunks|size)"
+                             r"|double free or corruption")
+
+
+def fmpy_command(fmu: Path, csv: Path, *options: str,
+                 timeout: float = 600.0) -> subprocess.CompletedProcess:
+    """``fmpy simulate FMU --output-file CSV OPTIONS`` as a user runs it, checked.
+
+    The command is the interpreter's own (not PATH's), unbuffered so that what fmpy
+    prints survives an abort.  The run passes when it exits 0 with a complete result
+    (the last row at the stop time: the default experiment's unless
+    ``--stop-time`` is given), or, for a pythonfmu FMU only, when the
+    complete result was written and the process then died in the pythonfmu wrapper's
+    teardown at interpreter exit, which fmpy's command line cannot avoid (warned, not
+    hidden).  Any other exit fails the test."""
+    from fmpy import read_model_description
+
+    command = Path(sys.executable).with_name("fmpy")
+    assert command.exists(), f"fmpy's command is not installed beside {sys.executable}"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONUNBUFFERED="1")
+    done = subprocess.run([str(command), "simulate", str(fmu), "--output-file", str(csv),
+                           *options], capture_output=True, text=True, timeout=timeout,
+                          env=env)
+    assert csv.exists(), f"no result file (exit {done.returncode}):\n{done.stderr[-3000:]}"
+    last = csv.read_text().splitlines()[-1]
+    description = read_model_description(str(fmu))
+    stop = float(options[options.index("--stop-time") + 1] if "--stop-time" in options
+                 else description.defaultExperiment.stopTime)
+    # Times are sums of steps (round-off ~1e-13); a run cut short misses by a step (1e-3
+    # relative at 1000 steps), so approx's relative 1e-6 tells them apart.
+    assert float(last.split(",")[0]) == pytest.approx(stop), f"cut short at {last!r}"
+    teardown = _TEARDOWN_TRACE.search(done.stderr)
+    if (done.returncode in _ABORTS and teardown
+            and description.generationTool.startswith("PythonFMU")):
+        import warnings
+
+        warnings.warn(f"fmpy simulate aborted at interpreter shutdown (exit "
+                      f"{done.returncode}: {teardown[0]}) after writing its complete result")
+    else:
+        assert done.returncode == 0, done.stderr[-3000:]
+    return done
 
 
 @pytest.fixture(scope="session")

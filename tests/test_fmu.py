@@ -3,18 +3,12 @@ command line) and libcosimpy.  Every run happens in a subprocess (:mod:`fmu_runn
 
 from __future__ import annotations
 
-import os
-import re
-import subprocess
-import sys
-import warnings
 import zipfile
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_helpers import ROOT, constant_input, damaged_copy, run_scenario
+from fmu_helpers import ROOT, constant_input, damaged_copy, fmpy_command, run_scenario
 
 from wheelset import statespace
 from wheelset.stepping import Stepper
@@ -232,39 +226,11 @@ def test_libcosim_front_and_rear_match_fmpy(built_fmu, reduced_for_fmu, tmp_path
     assert np.abs(cosim["front"] - cosim["rear"]).max() > 0
 
 
-#: Exit statuses of a process killed by SIGABRT (shell and subprocess forms).
-_ABORTS = {134, -6}
-#: What glibc prints when the pythonfmu wrapper's exit-time destructors find the heap
-#: corrupted (README, "What a host needs").
-_TEARDOWN_TRACE = re.compile(r"free\(\)|corrupted (double-linked list|unsorted chunks|size)"
-                             r"|double free or corruption")
-
-
 def test_fmpy_command_line_simulates_the_fmu(built_fmu, tmp_path):
     csv = tmp_path / "out.csv"
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
-    command = Path(sys.executable).with_name("fmpy")
-    assert command.exists(), f"fmpy's command is not installed beside {sys.executable}"
-    done = subprocess.run([str(command), "simulate", str(built_fmu), "--output-file", str(csv)],
-                          capture_output=True, text=True, timeout=120, env=env)
-    assert csv.exists(), f"no result file (exit {done.returncode}):\n{done.stderr}"
-    lines = csv.read_text().splitlines()
-    header = lines[0]
+    fmpy_command(built_fmu, csv)  # complete, and exit 0 or the wrapper's teardown abort
+    header = csv.read_text().splitlines()[0]
     assert '"d_left_wheel_z"' in header and '"F_right_bearing_z"' in header
-    # The file is complete when the default experiment's last row is there.
-    from fmpy import read_model_description
-
-    stop = float(read_model_description(str(built_fmu)).defaultExperiment.stopTime)
-    assert float(lines[-1].split(",")[0]) == pytest.approx(stop)
-    if done.returncode in _ABORTS and _TEARDOWN_TRACE.search(done.stderr):
-        # The simulation finished and wrote its whole result; the process then died in
-        # the pythonfmu wrapper's teardown at interpreter exit, which fmpy's command line
-        # cannot avoid.  That is not this FMU failing; any other exit status is.
-        warnings.warn(f"fmpy simulate aborted at interpreter shutdown (exit "
-                      f"{done.returncode}: {_TEARDOWN_TRACE.search(done.stderr)[0]}) after "
-                      "writing its complete result")
-    else:
-        assert done.returncode == 0, done.stderr
 
 
 def test_time_domain_validation_meets_every_target(built_fmu, reduced_for_fmu, tmp_path):

@@ -7,16 +7,14 @@ Every FMU run happens in a subprocess (:mod:`fmu_runner`)."""
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_helpers import (built_fmu, exact_outputs, reduced_for_fmu,  # noqa: F401
-                         relative, run_scenario)
+from fmu_helpers import (built_fmu, exact_outputs, fmpy_command,  # noqa: F401
+                         reduced_for_fmu, relative, run_scenario)
 from native_helpers import native_build, native_dir, native_fmu  # noqa: F401
 
 from wheelset.fmu import speed_limit
@@ -202,13 +200,13 @@ def test_fmpy_simulate_without_options_keeps_the_fmus_step(fmu, tmp_path):
     the FMU steps from its shipped table, fitting none (the fit is logged)."""
     backend, path = fmu
     csv = tmp_path / "out.csv"
-    command = Path(sys.executable).with_name("fmpy")  # the interpreter's, not PATH's
-    done = subprocess.run([str(command), "simulate", str(path), "--debug-logging",
-                           "--output-file", str(csv)], capture_output=True, text=True,
-                          timeout=600)
-    assert done.returncode == 0, done.stderr[-3000:]
+    done = fmpy_command(path, csv, "--debug-logging")
     log = done.stdout + done.stderr
     assert "speed table for h" not in log and "no speed table" not in log, log[-3000:]
+    # The same command off the table's step: the fit is logged, so the log reaches us.
+    other = fmpy_command(path, tmp_path / "other.csv", "--debug-logging",
+                         "--output-interval", "3.3e-5", "--stop-time", "1e-3")
+    assert "speed table for h = 3.3000000000000003e-05 s" in other.stdout, other.stdout[-3000:]
     time = np.loadtxt(csv, delimiter=",", skiprows=1, usecols=0)
     np.testing.assert_allclose(np.diff(time), shipped_table_step(backend, path), rtol=1e-9)
 
@@ -221,10 +219,7 @@ def test_component_fmus_default_experiment_keeps_their_step(kind, tmp_path):
     step = 2e-4
     path = build_component(kind, tmp_path / f"{kind}.fmu", step=step)
     csv = tmp_path / "out.csv"
-    command = Path(sys.executable).with_name("fmpy")  # the interpreter's, not PATH's
-    done = subprocess.run([str(command), "simulate", str(path), "--output-file", str(csv)],
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-3000:]
+    fmpy_command(path, csv)
     time = np.loadtxt(csv, delimiter=",", skiprows=1, usecols=0)
     np.testing.assert_allclose(np.diff(time), step, rtol=1e-9)  # times as sums of steps
     assert len(time) == 1001

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from fmu_helpers import ROOT, constant_input, exact_outputs, relative, run_scenario
+from fmu_helpers import ROOT, constant_input, exact_outputs, fmpy_command, relative, run_scenario
 
 from wheelset import statespace
 
@@ -430,15 +430,9 @@ def test_the_build_checks_the_compiled_binarys_steps(native_fmu, native_build,
 @pytest.mark.parametrize("fmi_type", ["CoSimulation", "ModelExchange"])
 def test_fmpy_command_line_simulates_it(native_fmu, tmp_path, fmi_type):
     csv = tmp_path / "out.csv"
-    command = Path(sys.executable).with_name("fmpy")  # the interpreter's, not PATH's
-    assert command.exists(), f"fmpy's command is not installed beside {sys.executable}"
-    done = subprocess.run([str(command), "simulate", str(native_fmu), "--interface-type", fmi_type,
-                           "--stop-time", "0.05", "--output-file", str(csv)],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    lines = csv.read_text().splitlines()
-    assert '"d_left_wheel_z"' in lines[0]
-    assert float(lines[-1].split(",")[0]) == pytest.approx(0.05)  # as printed: rel 1e-6
+    # Exit 0 (a native FMU has no teardown abort) and the last row at 0.05 s.
+    fmpy_command(native_fmu, csv, "--interface-type", fmi_type, "--stop-time", "0.05")
+    assert '"d_left_wheel_z"' in csv.read_text().splitlines()[0]
 
 
 @pytest.mark.parametrize("speed, unstable", [(300.0, False), (600.0, True)],
