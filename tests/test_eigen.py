@@ -11,6 +11,7 @@ from scipy.optimize import brentq
 
 from conftest import ARNOLDI, DENSE, model_modes, of_kind
 from wheelset.assembly import assemble, damping_spec, system_at
+from wheelset.elements import DOFS_PER_NODE, PSI, THETA, V, W
 from wheelset.eigen import EigenOptions, modes, state_matrix, zero_eigenvalues
 from wheelset.exceptions import EigenSolverError, FrameError
 from wheelset.model import parse_model
@@ -71,10 +72,53 @@ def test_anisotropic_bearings_refuse_the_rotating_frame(default_data, key):
     assert issubclass(FrameError, ValueError)
 
 
+def quarter_turn(n_nodes: int) -> np.ndarray:
+    """The lateral DOFs turned a quarter about the axle: ``(v, w) -> (-w, v)`` and
+    ``(theta, psi) -> (-psi, theta)`` at every node, written here from the DOF layout."""
+    turn = np.zeros((DOFS_PER_NODE * n_nodes,) * 2)
+    for first in range(0, turn.shape[0], DOFS_PER_NODE):
+        turn[first + V, first + W], turn[first + W, first + V] = -1.0, 1.0
+        turn[first + THETA, first + PSI], turn[first + PSI, first + THETA] = -1.0, 1.0
+    return turn
+
+
 def test_bearings_with_equal_directional_stiffnesses_are_isotropic(default_data):
-    model = parse_model(coarse_data(default_data, longitudinal_stiffness=6e12,
-                                    vertical_stiffness=6e12))
-    system_at(assemble(model), 100.0, damping_spec(model), "rotating")
+    """Equal longitudinal and vertical stiffnesses (soft, 2e8 N/m, so that the bearings
+    shape the lateral modes) make the radial bearing of that stiffness: the stiffness
+    commutes with a quarter turn about the axle, the rotating frame is admitted, and at
+    rest the two lateral planes' eigenvalues are equal; 2e8 against 3e8 N/m is none of it."""
+    def check(longitudinal, vertical):
+        model = parse_model(coarse_data(default_data, longitudinal_stiffness=longitudinal,
+                                        vertical_stiffness=vertical))
+        matrices = assemble(model)
+        K = matrices.K.toarray()
+        turn = quarter_turn(K.shape[0] // DOFS_PER_NODE)
+        # Exact sums of the same entries either way; a few ulps of the largest allowed.
+        commutes = np.abs(turn @ K - K @ turn).max() <= 8 * np.finfo(float).eps * abs(K).max()
+        A = state_matrix(system_at(matrices, 0.0, damping_spec(model)))
+        # The damped state matrix's spectral radius (stiffness-proportional damping puts
+        # it at b*rho_K^2, 3.9e8 1/s here) scales the dense solver's round-off.
+        rho = np.abs(sla.eigvals(A)).max()
+        return model, matrices, commutes, modes(system_at(matrices, 0.0, damping_spec(model)),
+                                                12, DENSE), rho
+
+    def plane_split(at_rest, rho):
+        """Largest |difference| of the lateral eigenvalues taken in sorted pairs, against
+        the dense solver's splitting of a double eigenvalue (2 n eps rho, conftest)."""
+        lateral = np.array([lam for lam, k in zip(at_rest.eigenvalues, at_rest.kinds)
+                            if k not in ("rigid", "torsional", "axial")])[:8]
+        split = 2 * at_rest.shapes.shape[0] * np.finfo(float).eps * rho
+        return np.abs(lateral[0::2] - lateral[1::2]).max() / split
+
+    model, matrices, commutes, at_rest, rho = check(2e8, 2e8)
+    assert matrices.isotropic and commutes
+    system_at(matrices, 100.0, damping_spec(model), "rotating")  # admitted, no FrameError
+    assert set(at_rest.kinds) >= {"forward", "backward"}
+    assert plane_split(at_rest, rho) <= 1.0  # the two planes' eigenvalues equal
+
+    model, matrices, commutes, at_rest, rho = check(2e8, 3e8)
+    assert not matrices.isotropic and not commutes
+    assert plane_split(at_rest, rho) > 1e3  # 9.6 rad/s apart at the first pair
 
 
 @pytest.mark.parametrize("speed", [0.0, 350.0, 700.0], ids=["W=0", "W=350", "W=700"])

@@ -23,7 +23,8 @@ from wheelset.model import parse_model
 from wheelset.sweep import (ResultStore, RunOptions, StudyError, load_study, model_hash,
                             parse_study, run_sweep, run_variant, sensitivities)
 from wheelset.sweep.evaluate import assemble_data, pulse_response
-from wheelset.sweep.spec import locate, samples
+from wheelset.sweep.spec import _FUNCTIONS as EXPRESSION_FUNCTIONS
+from wheelset.sweep.spec import Expression, locate, samples
 
 from full_reference import FullModel
 
@@ -549,3 +550,24 @@ def test_a_lost_scheduler_keeps_the_rows_that_arrived(coarse_data, serial_table,
     outcome = run_sweep(s, tmp_path / "l", options=QUIET)
     assert outcome.computed == 9 and outcome.missing == 0
     _same(outcome.table, serial_table)
+
+
+#: Every function and operator of the linked-parameter expressions, with numpy's meaning.
+_NUMPY_MEANING = {
+    "sqrt(x)": np.sqrt, "exp(x)": np.exp, "log(x)": np.log, "pi * x": lambda x: np.pi * x,
+    "x + 1.5": lambda x: x + 1.5, "x - 1.5": lambda x: x - 1.5, "3 * x": lambda x: 3 * x,
+    "x / 3": lambda x: x / 3, "x ** 2.5": lambda x: np.power(x, 2.5), "-x": np.negative,
+    "+x": np.positive, "base * x": lambda x: 2.0 * x,
+}
+
+
+def test_every_expression_function_means_what_numpy_means():
+    """Each function (``log`` the natural one, not log10) and operator against numpy,
+    at values from 1e-3 to 1e3; the list covers every function the language offers."""
+    assert set(EXPRESSION_FUNCTIONS) == {"sqrt", "exp", "log"}  # each tested above
+    for text, meaning in _NUMPY_MEANING.items():
+        expression = Expression.parse(text, {"x", "base"})
+        for x in (1e-3, 0.7, 2.0, 1e3 if "exp" not in text else 5.0):
+            # One correctly rounded operation each side (libm and numpy): a few ulps.
+            assert expression.evaluate({"x": x, "base": 2.0}) == pytest.approx(
+                meaning(x), rel=4 * np.finfo(float).eps), (text, x)

@@ -155,6 +155,20 @@ def test_cowper_shear_coefficient_limits(inner, expected):
                                                                                  rel=1e-14)
 
 
+@pytest.mark.parametrize("ratio, expected", [
+    # Cowper (1966) with nu = 0.3 by hand: m^2 = 0.25, (1 + m^2)^2 = 1.5625;
+    # 6 * 1.3 * 1.5625 / (8.8 * 1.5625 + 23.6 * 0.25) = 12.1875 / 19.65.
+    pytest.param(0.5, 12.1875 / 19.65, id="m=0.5"),
+    # m^2 = 0.0625, (1 + m^2)^2 = 1.12890625: 8.80546875 / (9.934375 + 1.475).
+    pytest.param(0.25, 8.80546875 / 11.409375, id="m=0.25"),
+])
+def test_cowper_shear_coefficient_between_the_limits(ratio, expected):
+    """Away from m = 0 and m = 1, where m and m^2 agree, the formula's m^2 shows."""
+    # A few flops on both sides: round-off of 1e-15, compared to 1e-14.
+    assert timoshenko.cowper_shear_coefficient(0.2, 0.2 * ratio, 0.3) == pytest.approx(
+        expected, rel=1e-14)
+
+
 def test_poisson_ratio_of_the_papers_steel():
     assert timoshenko.poisson_ratio(E, G) == pytest.approx(0.3001486, abs=1e-7)  # 7 decimals
 
