@@ -72,8 +72,12 @@ def test_table_stepper_steps_like_the_exact_stepper_and_exactly_outside_the_rang
     # on a decaying oscillator: measured 5e-15; atol for a component near zero (|x| ~ 1e-4).
     np.testing.assert_allclose(x_t, x_p, rtol=1e-11, atol=1e-14)
     assert tabled.discretisations == 0
-    tabled.step(x_t, np.array([0.5]), 150.0, 0.01)  # over-speed: exact
-    assert tabled.discretisations == 1
+    for count, speed in enumerate((150.0, -150.0), start=1):  # 1.5 speed_max, either sign
+        Ad, Bd = tabled.matrices(speed, 0.01)  # beyond the table: the exact exponential
+        assert tabled.discretisations == count
+        # The same expm of the same matrix (scipy's here and there): round-off only.
+        np.testing.assert_allclose(np.hstack([Ad, Bd]), exact(A0, A1, B, speed, 0.01),
+                                   rtol=0, atol=1e-14)
 
 
 def test_default_model_table_at_the_default_step(reduced_for_fmu):  # noqa: F811
