@@ -111,7 +111,7 @@ class EigenOptions:
         proportional damping piles the overdamped high modes up near ``-1/b``; a larger
         basis separates that cluster in fewer restarts.
     max_restarts : int
-        ARPACK iteration limit; past it :class:`EigenSolverError` is raised, never a
+        ARPACK iteration limit; past it :class:`~.EigenSolverError` is raised, never a
         silent switch to another solver.
     rigid_residual : float
         A rigid motion ``r`` of the axle (:func:`wheelset.assembly.rigid_motions`) is
@@ -157,7 +157,7 @@ class ModeSet(EigenvalueMeasures):
     shapes : ndarray of complex, shape (n_dof, n)
         Displacement part of each eigenvector, largest entry scaled to 1.
     kinds : tuple of str
-        One of :data:`KINDS` per mode.
+        One of ``KINDS`` per mode.
     whirl : ndarray, shape (n,)
         Lateral whirl of each mode, +1 pure forward (with the spin), -1 pure backward.
     speed : float
@@ -257,7 +257,7 @@ def modes(system: SecondOrderSystem, count: int = 8, options: EigenOptions = Eig
     ``method="auto"`` solves densely up to ``options.dense_limit`` states and whenever
     the request reaches nearly every eigenvalue (``2*count + extra`` at least the state
     dimension less two), where ARPACK cannot run.  ``method="arnoldi"`` never switches:
-    such a request raises :class:`EigenSolverError`.
+    such a request raises :class:`~.EigenSolverError`.
 
     Rigid-body modes are exact: the free rigid motions (:func:`zero_eigenvalues`) are
     reported with ``lambda = 0`` and their own shapes, and the solver's eigenvalues that

@@ -1,7 +1,7 @@
 """Package a reduced wheelset model as an FMI 2.0 co-simulation FMU (pythonfmu), and
 the parts both backends share: the model description's units, descriptions and
-dependencies, the build-time check of the speed table (:func:`checked_table`) and the
-choice of backend (:func:`build`; the native backend lives in :mod:`wheelset.native`).
+dependencies, the build-time check of the speed table (:func:`~.checked_table`) and the
+choice of backend (:func:`~.build`; the native backend lives in :mod:`wheelset.native`).
 
 Pipeline: :func:`reduce_for_fmu` (model file -> reduced model with its stability
 threshold) -> :func:`build_fmu` (slave script with a per-model module and class name,
@@ -132,7 +132,7 @@ def reduce_for_fmu(model: Model, options: ReductionOptions = ReductionOptions(),
 
     With free supports the threshold is nan: a free spinning wheelset's forward nutation
     grows under material damping from any speed (see
-    :func:`wheelset.reduction.truncation_error`); its stability is the coupled
+    :func:`~.truncation_error`); its stability is the coupled
     vehicle's.
     """
     reduced = reduce_model(model, options).reduced

@@ -84,8 +84,8 @@ class PoleMatch:
     kind: str  #: FE mode kind
     excitation: float  #: predicted relative amplitude (:func:`predicted_amplitudes`)
     amplitude: float  #: identified relative amplitude (nan: no pole)
-    frequency_error: float  #: |beta_id - beta_fe| / beta_fe (inf: no pole)
-    decay_error: float  #: |alpha_id - alpha_fe| / |alpha_fe| (inf: no pole)
+    frequency_error: float  #: ``|beta_id - beta_fe| / beta_fe`` (inf: no pole)
+    decay_error: float  #: ``|alpha_id - alpha_fe| / |alpha_fe|`` (inf: no pole)
     checked: bool  #: excited, so held to the targets
     passed: bool
 
@@ -213,7 +213,7 @@ def predicted_amplitudes(reduced: ReducedModel, speed: float, fe: np.ndarray,
     The reduced model's modal decomposition of the free response from
     :func:`free_response_start`: each mode's contribution ``(C v_i)(w_i^T x_0)`` to the
     outputs, scaled by each output's RMS (as ERA scales them), its largest entry over
-    the largest of all modes (as :attr:`IdentifiedPoles.relative_amplitude`).  The FE
+    the largest of all modes (as :attr:`~.IdentifiedPoles.relative_amplitude`).  The FE
     modes are matched one to one to the reduced eigenvalues.
     """
     lam, V = np.linalg.eig(reduced.A(speed))

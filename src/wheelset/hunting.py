@@ -18,8 +18,8 @@ along the track at the travel speed ``V``: the bogie frame, held fixed in that f
   not modelled (it enters the lateral dynamics only through the gravitational stiffness).
 * **Creep forces**, Kalker's linear theory, longitudinal and lateral (spin creepage
   left out, see below), at each contact point, from the track-frame velocity of the
-  wheel's material at the contact point (rows ``S`` of :func:`wheelset.ports.
-  contact_kinematics`: translation, the wheel's yaw rate times the contact offset, the
+  wheel's material at the contact point (rows ``S`` of :func:`~.contact_kinematics`:
+  translation, the wheel's yaw rate times the contact offset, the
   roll rate times the radius, and the wheel's torsion rate ``r0*phi'``, so the elastic
   torsion between the wheels is part of the longitudinal creepage)::
 
@@ -402,7 +402,7 @@ def _is_rigid(basis: np.ndarray, matrices: Matrices, tolerance: float = 1e-10) -
 
 
 def reduced_basis(model: Model, fmax: float, corrections: bool = True) -> np.ndarray:
-    """The Ritz basis of the free reduced model (:func:`wheelset.reduction.reduce_model`
+    """The Ritz basis of the free reduced model (:func:`~.reduce_model`
     with ``supports="free"``, band ``fmax`` [Hz]) with the rigid spin added back: the
     reduced model relieves the spin (the FMU's ``omega`` input), and the spin rate
     enters the longitudinal creepage.  ``corrections=False`` leaves out the static-
@@ -615,7 +615,7 @@ def speed_limit(system: HuntingSystem, options: HuntingOptions = HuntingOptions(
 
 def critical_speed(system: HuntingSystem, options: HuntingOptions = HuntingOptions(),
                    progress: bool = False) -> tuple[float | None, float]:
-    """The lowest travel speed in ``speed_min .. speed_max`` with a growing mode [m/s]
+    """The lowest travel speed in ``speed_min..speed_max`` with a growing mode [m/s]
     (None if none) and the scan's resolution [m/s]; ``progress`` draws a bar over the
     scan's grid (:mod:`wheelset.progress`)."""
     v0 = options.speed_min

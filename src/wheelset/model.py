@@ -1,8 +1,8 @@
-"""Model file (TOML) -> validated, immutable :class:`Model`.
+"""Model file (TOML) -> validated, immutable :class:`~.Model`.
 
 The model file is the user's interface: everything the finite-element model needs,
 in SI units.  Validation collects every problem it finds, each with its key path
-(``sections[2].inner_diameter``), and raises a single :class:`ModelError` listing them
+(``sections[2].inner_diameter``), and raises a single :class:`~.ModelError` listing them
 all, so a user fixes the whole file in one pass.
 """
 

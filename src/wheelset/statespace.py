@@ -364,7 +364,7 @@ def euler_step_limit_over_speeds(model: ReducedModel, speeds=None,
     """:func:`euler_step_limit` of ``A(omega)`` at each of ``speeds`` [rad/s] (default
     201 over ``[-speed_max, speed_max]``), the smallest; the carried rigid-body zeros
     (free supports) are left out beforehand
-    (:meth:`ReducedModel.elastic_eigenvalues`)."""
+    (:meth:`~.ReducedModel.elastic_eigenvalues`)."""
     if speeds is None:
         speeds = np.linspace(-model.speed_max, model.speed_max, 201)
     worst, marginal = None, 0

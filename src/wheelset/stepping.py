@@ -143,7 +143,7 @@ def step_matrix(A0: np.ndarray, A1: np.ndarray, B: np.ndarray, speed: float,
 
 
 def chebyshev_weights(degree: int, s: float) -> np.ndarray:
-    """``T_0(s) .. T_degree(s)``, by the three-term recurrence (on Python floats: a step
+    """``T_0(s), ..., T_degree(s)``, by the three-term recurrence (on Python floats: a step
     of the FMU computes them once)."""
     s = float(s)
     weights = [1.0, s]

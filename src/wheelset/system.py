@@ -483,7 +483,7 @@ def build_wheelset_fmu(model: Model, target: str | Path, backend: str = "native"
         ``"native"`` (generated C, no Python at run time) or ``"pythonfmu"``.
     platforms : tuple of str, optional
         Native platforms to compile (default: every one of
-        :class:`wheelset.native.NativeOptions`).
+        :class:`~.NativeOptions`).
     step : float, optional
         The loop's communication step [s]: the FMU's default step, at which its speed
         table is built and checked, when the default-step rule gives it back exactly

@@ -1,7 +1,7 @@
 """Build the native FMU: generated header + the C runtime, compiled for Linux, Windows
 and macOS, with a model description for Co-Simulation and Model Exchange.
 
-Pipeline: :func:`checked_table` (the speed table at the default step, checked over a
+Pipeline: :func:`~.checked_table` (the speed table at the default step, checked over a
 fine speed grid against the exact step; the build fails when it misses the tolerance)
 -> :func:`~wheelset.native.header.model_header` -> :func:`compile_binaries` (the
 ``ziglang`` package's ``zig cc``, one cross-compiler for every target, warnings are

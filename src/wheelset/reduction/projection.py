@@ -88,7 +88,7 @@ def project(matrices: Matrices, ports: Ports, basis: RitzBasis, model: Model,
 @limited_blas
 def reduce_model(model: Model, options: ReductionOptions = ReductionOptions(),
                  matrices: Matrices | None = None) -> Reduction:
-    """Reduce a model (without the error report; see :func:`truncation_error`).
+    """Reduce a model (without the error report; see :func:`~.truncation_error`).
 
     Examples
     --------
@@ -124,7 +124,7 @@ def reduce_model(model: Model, options: ReductionOptions = ReductionOptions(),
 def full_frequency_response(reduction: Reduction, speed: float, frequencies_hz) -> np.ndarray:
     """Elastic frequency response of the full FE model at ``speed`` [rad/s] and
     ``frequencies_hz`` [Hz], shape ``(n_freq, p, m)``, the counterpart of
-    :meth:`ReducedModel.frequency_response`: inertia-relieved loads, rigid-body modes
+    :meth:`~.ReducedModel.frequency_response`: inertia-relieved loads, rigid-body modes
     held (module docstring)."""
     matrices, ports = reduction.matrices, reduction.ports
     system = system_at(matrices, speed, damping_spec(reduction.model))
@@ -167,7 +167,7 @@ def reduced_stability_scan(reduced: ReducedModel, speed_max: float,
                            progress: bool = False) -> StabilityScan:
     """Stability scan of a reduced model: the lowest speed where some eigenvalue of
     ``A(W)`` (less the zeros of carried rigid-body coordinates,
-    :meth:`ReducedModel.elastic_eigenvalues`) grows (:func:`wheelset.campbell.scan_stability`)."""
+    :meth:`~.ReducedModel.elastic_eigenvalues`) grows (:func:`wheelset.campbell.scan_stability`)."""
     return scan_stability(reduced.elastic_eigenvalues, speed_max, options, progress)
 
 

@@ -72,9 +72,9 @@ class ModeError:
     kind: str
     full: complex  #: [1/s, rad/s]
     reduced: complex
-    frequency_error: float  #: |d beta|/|beta| (|d lambda|/|lambda| for a real eigenvalue)
-    decay_error: float  #: |d alpha|/max(|alpha|, decay_floor*|lambda|)
-    decay_error_raw: float  #: |d alpha|/|alpha|
+    frequency_error: float  #: ``|d beta|/|beta|`` (``|d lambda|/|lambda|`` for a real eigenvalue)
+    decay_error: float  #: ``|d alpha|/max(|alpha|, decay_floor*|lambda|)``
+    decay_error_raw: float  #: ``|d alpha|/|alpha|``
     checked: bool  #: under fmax/2: held to the target
 
 

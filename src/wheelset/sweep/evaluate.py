@@ -13,7 +13,7 @@
   where every mode is stable up to ``speed.max`` (or the model has no damping).
 - Optionally a time-domain quantity: the peak of chosen outputs after a rectangular
   force pulse on one input, at a held speed.  It is computed from the variant's reduced
-  model (:func:`wheelset.reduction.reduce_model`, default options) stepped with the
+  model (:func:`~.reduce_model`, default options) stepped with the
   exact zero-order-hold step of :mod:`wheelset.stepping`, which is what the variant's
   FMU would step; no FMU is built (packaging and validating one per variant takes
   seconds and adds nothing to the numbers).  The peak is over the step samples.
@@ -167,7 +167,7 @@ def branch_index(kinds: tuple[str, ...], name: str) -> int:
 
 def evaluate(model: Model, quantities: Quantities, matrices: Matrices | None = None
              ) -> dict[str, float]:
-    """Every quantity of one variant, by column (:meth:`Quantities.columns`).
+    """Every quantity of one variant, by column (:meth:`~.Quantities.columns`).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Study file (TOML) -> validated, immutable :class:`Study`: the base model, the
+"""Study file (TOML) -> validated, immutable :class:`~.Study`: the base model, the
 parameters and how they are sampled, and the quantities to compute.
 
 A study file names model-file entries by their key path::
