@@ -1,11 +1,12 @@
-"""The README's computed figures, produced from the library and written into README.md.
+"""The computed figures of the README and the manual, produced from the library and
+written into README.md and docs/*.md.
 
     python3 scripts/readme_figures.py [--check] [--only NAME ...] [--jobs N] [--force]
 
-Every figure the README quotes from a computation (the paper's tables, Campbell
-figures, reduction reports, speed tables, the FMU's validation, the closed loop's step
-study, hunting speeds and their convergence, the wear study, ...) stands in README.md
-between markers, around a whole block or an inline span::
+Every figure the README or a manual page quotes from a computation (the paper's tables,
+Campbell figures, reduction reports, speed tables, the FMU's validation, the closed
+loop's step study, hunting speeds and their convergence, the wear study, ...) stands in
+its page between markers, around a whole block or an inline span::
 
     <!-- figure: reduction-size -->10 modes + ...<!-- /figure -->
 
@@ -17,11 +18,13 @@ groups, one per expensive computation (a reduction, a sweep, an FMU build), run 
 side in ``--jobs`` processes: about four minutes of computing in all (on a shared
 two-core machine under other work, 6 to 7 minutes with ``--jobs 2``).
 
-Without ``--check`` the README is rewritten (atomically) where a printed figure is
-outside its tolerance of the computed one (``--force``: every figure).  With
-``--check`` nothing is written: each such figure is reported with its marker, printed
-against computed, and the exit status is 1.  Exit status 2: the README's markers are
-broken or a computation failed.
+A figure may stand in several pages; every marked page (:func:`marked_files`: the
+README and every page of the manual) is read, and every figure of the script must stand
+in at least one of them.  Without ``--check`` each page is rewritten (atomically) where
+a printed figure is outside its tolerance of the computed one (``--force``: every
+figure).  With ``--check`` nothing is written: each such figure is reported with its
+page, line and marker, printed against computed, and the exit status is 1.  Exit status
+2: a page's markers are broken or a computation failed.
 
 Benchmark figures are not here: they are measurements, each stated with its date and
 machine.  Neither are the figures the tests measure on running FMUs (port outputs
@@ -63,7 +66,7 @@ import numpy as np  # noqa: E402
 
 
 class ReadmeError(ValueError):
-    """The README's figure markers are broken (unclosed, nested, unknown)."""
+    """A page's figure markers are broken (unclosed, nested, unknown)."""
 
 
 # =========================================================================== checks
@@ -77,7 +80,7 @@ def _squash(text: str) -> str:
 
 
 def normalised(text: str, block: bool) -> str:
-    """An inline figure squashed (:func:`_squash`: the README wraps its lines); a block
+    """An inline figure squashed (:func:`_squash`: the pages wrap their lines); a block
     line by line, trailing spaces and the blank ends dropped."""
     if not block:
         return _squash(text)
@@ -224,8 +227,8 @@ def _cells(row: str) -> list[str]:
 
 @dataclass(frozen=True)
 class Figure:
-    """A computed figure of the README: its marker name, the group that computes it,
-    its tolerance and the function that renders it from the group's results."""
+    """A computed figure of the README or the manual: its marker name, the group that
+    computes it, its tolerance and the function that renders it from the group's results."""
 
     name: str
     group: str
@@ -269,6 +272,7 @@ class Sources:
     """The files the figures are computed from."""
 
     readme: Path = ROOT / "README.md"
+    manual: Path = ROOT / "docs"
     model: Path = ROOT / "models" / "ru1sh_wheelset.toml"
     system: Path = ROOT / "systems" / "closed_loop.toml"
     study: Path = ROOT / "studies" / "wear.toml"
@@ -1324,35 +1328,46 @@ def _(r):
     return f"SRC {s.src[k]:+.2f} for log stiffness, {s.src[j]:+.2f} for the radius"
 
 
-# --------------------------------------------------------------------------- README itself
+# --------------------------------------------------------------------------- the manual
 
 
-@group("readme", 0)
-def _readme(sources: Sources) -> SimpleNamespace:
-    return SimpleNamespace(text=sources.readme.read_text(encoding="utf-8"))
+@group("manual", 0)
+def _manual(sources: Sources) -> SimpleNamespace:
+    return SimpleNamespace(manual=sources.manual, readme=sources.readme)
 
 
-def anchor(heading: str) -> str:
-    """GitHub's anchor of a heading: lower case, punctuation but hyphens dropped,
-    spaces as hyphens."""
-    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+def manual_pages(manual: Path) -> list[str]:
+    """The pages of the manual's table of contents (``docs/index.md``), in order."""
+    index = (manual / "index.md").read_text(encoding="utf-8")
+    toctree = re.search(r"^```\{toctree\}\n(.*?)^```", index, re.S | re.M)
+    if toctree is None:
+        raise ReadmeError(f"{manual / 'index.md'}: no toctree")
+    return [line.strip() for line in toctree.group(1).splitlines()
+            if line.strip() and not line.lstrip().startswith(":")]
 
 
-@figure("contents", "readme", Exact("the README's own level-2 headings"))
+def page_title(page: Path) -> str:
+    """A page's level-1 heading."""
+    title = re.search(r"^# (.+)$", page.read_text(encoding="utf-8"), re.M)
+    if title is None:
+        raise ReadmeError(f"{page}: no level-1 heading")
+    return title.group(1).strip()
+
+
+@figure("manual-contents", "manual",
+        Exact("the manual's table of contents and its pages' titles"))
 def _(r):
-    # Not the headings of code blocks or of figures (the paper's tables have their own).
-    outside = re.sub(r"^```.*?^```", "", r.text, flags=re.S | re.M)
-    outside = re.sub(r"<!-- figure: [^>]*-->.*?<!-- /figure -->", "", outside, flags=re.S)
-    headings = re.findall(r"^## (.+)$", outside, re.M)
-    return "\n".join(f"- [{h}](#{anchor(h)})" for h in headings if h != "Contents")
+    folder = r.manual.relative_to(r.readme.parent).as_posix()
+    return "\n".join(f"- [{page_title(r.manual / f'{name}.md')}]({folder}/{name}.md)"
+                     for name in manual_pages(r.manual))
 
 
-# =========================================================================== the README
+# =========================================================================== the pages
 
 
 @dataclass(frozen=True)
 class Span:
-    """One marked figure in the README."""
+    """One marked figure in a page."""
 
     name: str
     start: int  #: offset of the body's first character
@@ -1411,16 +1426,25 @@ def parse(text: str, source: str = "README.md") -> tuple[Span, ...]:
         problems.append(f"{source}:{open_[1]}: figure {open_[0].group('name')!r} is never "
                         "closed")
     if problems:
-        raise ReadmeError("the README's figure markers are broken:\n  " + "\n  ".join(problems))
+        raise ReadmeError(f"{source}: the figure markers are broken:\n  "
+                          + "\n  ".join(problems))
     return tuple(spans)
 
 
-def check_markers(spans, source: str = "README.md") -> list[str]:
-    """Problems with the set of markers: unknown figures, figures without a marker."""
-    problems = [f"{source}:{s.line}: unknown figure {s.name!r}" for s in spans
+def marked_files(sources: Sources = Sources()) -> list[Path]:
+    """The pages that hold figures: the README and every page of the manual."""
+    return [sources.readme, *sorted(sources.manual.glob("*.md"))]
+
+
+def check_markers(spans_by_page: dict[str, tuple[Span, ...]]) -> list[str]:
+    """Problems with the set of markers over every page (page name -> its spans):
+    unknown figures, figures with a marker in no page."""
+    problems = [f"{page}:{s.line}: unknown figure {s.name!r}"
+                for page, spans in spans_by_page.items() for s in spans
                 if s.name not in FIGURES]
-    present = {s.name for s in spans}
-    problems += [f"{source}: figure {name!r} has no marker" for name in FIGURES
+    present = {s.name for spans in spans_by_page.values() for s in spans}
+    pages = ", ".join(spans_by_page)
+    problems += [f"figure {name!r} has no marker in {pages}" for name in FIGURES
                  if name not in present]
     return problems
 
@@ -1558,28 +1582,56 @@ def selected(names) -> list[str]:
                   key=list(GROUPS).index)
 
 
+def page_name(path: Path) -> str:
+    """A page as the messages name it: relative to the repository when inside it."""
+    try:
+        return path.resolve().relative_to(ROOT).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def read_pages(sources: Sources) -> dict[str, tuple[Path, str, tuple[Span, ...]]]:
+    """Every marked page: its name -> ``(path, text, spans)``.
+
+    Raises
+    ------
+    ReadmeError
+        Naming every page whose markers are broken, with each problem's line.
+    """
+    pages, problems = {}, []
+    for path in marked_files(sources):
+        name = page_name(path)
+        text = path.read_text(encoding="utf-8")
+        try:
+            pages[name] = (path, text, parse(text, name))
+        except ReadmeError as exc:
+            problems.append(str(exc))
+    if problems:
+        raise ReadmeError("\n".join(problems))
+    return pages
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--check", action="store_true",
-                        help="compare the README with the computed figures; write nothing")
+                        help="compare the README and the manual with the computed figures; "
+                             "write nothing")
     parser.add_argument("--force", action="store_true",
                         help="rewrite every figure, also those within their tolerance")
     parser.add_argument("--only", nargs="+", metavar="NAME",
                         help="only these figures or groups")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                         help="processes computing the groups (default: one a core)")
-    parser.add_argument("--readme", type=Path, default=Sources.readme)
     parser.add_argument("--quiet", action="store_true", help="no progress")
     args = parser.parse_args(argv)
-    sources = Sources(readme=args.readme)
-    text = args.readme.read_text(encoding="utf-8")
+    sources = Sources()
     try:
-        spans = parse(text, str(args.readme))
+        pages = read_pages(sources)
         groups = selected(args.only)
     except (ReadmeError, ValueError) as exc:
         print(f"readme_figures: {exc}", file=sys.stderr)
         return 2
-    problems = check_markers(spans, str(args.readme))
+    problems = check_markers({name: spans for name, (_, _, spans) in pages.items()})
     if problems:
         print("readme_figures: " + "\n  ".join(problems), file=sys.stderr)
         return 2
@@ -1589,25 +1641,30 @@ def main(argv=None) -> int:
     if args.only:
         computed = {k: v for k, v in computed.items()
                     if k in args.only or FIGURES[k].group in args.only}
-    differences = compare(text, computed, spans)
+    differences = {name: compare(text, computed, spans)
+                   for name, (_, text, spans) in pages.items()}
     elapsed = time.perf_counter() - start
     failed = "".join(f"\nreadme_figures: group {g} failed, its figures are not checked: {why}"
                      for g, why in result.failures.items())
     if args.check:
-        for d in differences:
-            print(d.message(str(args.readme)))
-        verdict = (f"{len(differences)} figures differ" if differences
-                   else "every figure within its tolerance")
-        print(f"readme_figures: {len(computed)} figures checked in {elapsed:.0f} s: {verdict}"
-              + failed)
-        return 2 if result.failures else 1 if differences else 0
-    new, done = rewrite(text, computed, spans, args.force)
-    if done:
-        from wheelset.fileio import write_text
+        for name, found in differences.items():
+            for d in found:
+                print(d.message(name))
+        count = sum(len(found) for found in differences.values())
+        verdict = f"{count} figures differ" if count else "every figure within its tolerance"
+        print(f"readme_figures: {len(computed)} figures checked in {len(pages)} pages in "
+              f"{elapsed:.0f} s: {verdict}" + failed)
+        return 2 if result.failures else 1 if count else 0
+    from wheelset.fileio import write_text
 
-        write_text(args.readme, new)
+    rewritten = []
+    for name, (path, text, spans) in pages.items():
+        new, done = rewrite(text, computed, spans, args.force)
+        if done:
+            write_text(path, new)
+            rewritten.append(f"{name} ({', '.join(dict.fromkeys(done))})")
     print(f"readme_figures: {len(computed)} figures computed in {elapsed:.0f} s; "
-          + (f"rewritten: {', '.join(dict.fromkeys(done))}" if done else "none rewritten")
+          + (f"rewritten: {'; '.join(rewritten)}" if rewritten else "none rewritten")
           + failed)
     return 2 if result.failures else 0
 

@@ -1,11 +1,13 @@
-"""The README's figures are computed by ``scripts/readme_figures.py``, never typed.
+"""The figures of the README and the manual are computed by
+``scripts/readme_figures.py``, never typed.
 
-The script defines every computed figure of the README with its tolerance, and its
-``--check`` recomputes them all (CI runs it: a few minutes).  Here, in seconds: the
-README's markers parse and name exactly the script's figures; the quick figures (the
-paper's tables, the Campbell figures, the contents) are what the library gives; and the
-check can fail: a printed figure off its tolerance is reported, and so is a model file
-changed without regenerating the README.
+The script defines every computed figure of the README and the manual's pages with its
+tolerance, and its ``--check`` recomputes them all (CI runs it: a few minutes).  Here,
+in seconds: the markers of every page parse and, over all pages, name exactly the
+script's figures; the quick figures (the paper's tables, the Campbell figures, the
+manual's contents in the README) are what the library gives; and the check can fail: a
+printed figure off its tolerance is reported, and so is a model file changed without
+regenerating the pages.
 """
 
 from __future__ import annotations
@@ -18,10 +20,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-README = ROOT / "README.md"
 
 #: Groups of the script that take seconds, checked here; the others in CI.
-QUICK = ("paper", "campbell", "readme")
+QUICK = ("paper", "campbell", "manual")
 
 
 def _load():
@@ -38,36 +39,63 @@ figures = _load()
 
 
 @pytest.fixture(scope="module")
-def text():
-    return README.read_text(encoding="utf-8")
+def pages():
+    """Every marked page: name -> (path, text, spans)."""
+    return figures.read_pages(figures.Sources())
 
 
-def test_markers_name_exactly_the_scripts_figures(text):
-    spans = figures.parse(text)
+def test_the_marked_pages_are_the_readme_and_the_manual(pages):
+    assert "README.md" in pages and "docs/fmu.md" in pages
+    assert set(pages) == {"README.md", *(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))}
+
+
+def test_markers_name_exactly_the_scripts_figures(pages):
+    spans = {name: spans for name, (_, _, spans) in pages.items()}
     assert figures.check_markers(spans) == []
-    assert len({s.name for s in spans}) == len(figures.FIGURES)
+    assert len({s.name for found in spans.values() for s in found}) == len(figures.FIGURES)
     assert {f.group for f in figures.FIGURES.values()} == set(figures.GROUPS)
 
 
-def test_quick_figures_are_what_the_library_gives(text):
+def _differences(pages, computed):
+    return [(name, d) for name, (_, text, spans) in pages.items()
+            for d in figures.compare(text, computed, spans)]
+
+
+def test_quick_figures_are_what_the_library_gives(pages):
     found = figures.compute(QUICK, progress=False)
     assert found.failures == {}
     computed = found.texts
     assert {f.name for f in figures.FIGURES.values() if f.group in QUICK} == set(computed)
-    differences = figures.compare(text, computed, figures.parse(text))
-    assert not differences, "\n".join(d.message() for d in differences)
+    differences = _differences(pages, computed)
+    assert not differences, "\n".join(d.message(name) for name, d in differences)
 
 
-def test_a_changed_model_default_fails_the_check(text, tmp_path):
-    """Softer bearings in the model file without a regenerated README: the paper's
-    tables and the shear figures no longer match."""
+def test_a_changed_model_default_fails_the_check(pages, tmp_path):
+    """Softer bearings in the model file without regenerated pages: the paper's tables
+    and the shear figures no longer match, each named with its page."""
     model = tmp_path / "ru1sh_wheelset.toml"
     source = (ROOT / "models" / "ru1sh_wheelset.toml").read_text()
     assert source.count("radial_stiffness = 6e12") == 2
     model.write_text(source.replace("radial_stiffness = 6e12", "radial_stiffness = 6e8"))
     computed = figures.compute(["paper"], figures.Sources(model=model), progress=False).texts
-    failed = {d.span.name for d in figures.compare(text, computed, figures.parse(text))}
-    assert {"paper-tables", "shear-pairs"} <= failed, failed
+    failed = {(name, d.span.name) for name, d in _differences(pages, computed)}
+    assert {("docs/modes.md", "paper-tables"), ("docs/model-file.md", "shear-pairs")} <= failed, \
+        failed
+
+
+def test_the_manual_contents_follow_its_table_of_contents(tmp_path):
+    """The README's list of the manual's pages is rendered from docs/index.md's toctree
+    and each page's title: a page added there appears in the list."""
+    manual = tmp_path / "docs"
+    manual.mkdir()
+    (manual / "index.md").write_text("# Manual\n\n```{toctree}\n:maxdepth: 2\n\nfirst\n"
+                                     "second\n```\n")
+    (manual / "first.md").write_text("# The first page\n")
+    (manual / "second.md").write_text("text\n\n# Second\n\n## not this\n")
+    rendered = figures.FIGURES["manual-contents"].render(
+        figures.GROUPS["manual"].compute(figures.Sources(readme=tmp_path / "README.md",
+                                                         manual=manual)))
+    assert rendered == "- [The first page](docs/first.md)\n- [Second](docs/second.md)"
 
 
 _TABLE = figures.Table("-", columns=((1, figures.Magnitude("-", factor=30)),))
@@ -116,10 +144,23 @@ def test_broken_markers(text, message):
 
 
 def test_unknown_and_missing_figures_are_named():
-    spans = figures.parse("x <!-- figure: no-such-figure -->1<!-- /figure -->")
-    problems = figures.check_markers(spans)
-    assert problems[0] == "README.md:1: unknown figure 'no-such-figure'"
+    spans = figures.parse("x <!-- figure: no-such-figure -->1<!-- /figure -->", "docs/a.md")
+    problems = figures.check_markers({"README.md": (), "docs/a.md": spans})
+    assert problems[0] == "docs/a.md:1: unknown figure 'no-such-figure'"
+    assert problems[1] == (f"figure {next(iter(figures.FIGURES))!r} has no marker in "
+                           "README.md, docs/a.md")
     assert len(problems) == 1 + len(figures.FIGURES)
+
+
+def test_a_figure_in_any_page_counts_and_may_stand_in_several():
+    names = list(figures.FIGURES)
+    half = len(names) // 2
+
+    def marks(some):
+        return "".join(f"<!-- figure: {name} -->x<!-- /figure -->" for name in some)
+
+    assert figures.check_markers({"README.md": figures.parse(marks(names[:half])),
+                                  "docs/a.md": figures.parse(marks(names[half - 1:]))}) == []
 
 
 def test_rewrite_keeps_figures_within_tolerance_and_indents_blocks():
