@@ -20,6 +20,7 @@ from conftest import DEFAULT_MODEL_PATH
 from wheelset import hunting
 from wheelset.campbell import ScanOptions
 from wheelset.cli import main
+from wheelset.elements import DOFS_PER_NODE, V
 from wheelset.exceptions import ModelError
 from wheelset.model import load_model
 
@@ -128,9 +129,14 @@ def _two_dof_state_matrix(speed, m, I, contact, suspension, r0, a0, b):
     return np.block([[np.zeros((2, 2)), np.eye(2)], [-Minv @ K, -Minv @ C]])
 
 
-@pytest.mark.parametrize("conicity", [0.2, 0.3])
-def test_rigid_critical_speed_equals_two_dof_equations(model, conicity):
-    contact = hunting.Contact(conicity=conicity, normal_stiffness=1e13)
+@pytest.mark.parametrize("conicity, f11, f22", [(0.2, 1.0e7, 1.0e7), (0.3, 1.0e7, 1.0e7),
+                                               (0.2, 1.6e7, 1.2e7)],
+                         ids=["0.2", "0.3", "0.2-kalker-f22-below-f11"])
+def test_rigid_critical_speed_equals_two_dof_equations(model, conicity, f11, f22):
+    """The critical speed, and there the hunting frequency and the mode's yaw (psi*a0
+    over the lateral displacement)."""
+    contact = hunting.Contact(conicity=conicity, normal_stiffness=1e13,
+                              longitudinal_creep=f11, lateral_creep=f22)
     suspension = hunting.Suspension()
     m, I = _rigid_mass_and_yaw_inertia(model)
     r0 = 0.4785
@@ -153,29 +159,49 @@ def test_rigid_critical_speed_equals_two_dof_equations(model, conicity):
     # (measured, falling as 1/k); the old 1e-3 could not see a 1e-4 error in m or I.
     assert found == pytest.approx(expected, rel=1e-5)
     # and the hunting frequency at that speed
-    lam = np.linalg.eigvals(_two_dof_state_matrix(expected, m, I, contact, suspension, r0,
-                                                  a0, b))
+    lam, vectors = np.linalg.eig(_two_dof_state_matrix(expected, m, I, contact, suspension,
+                                                       r0, a0, b))
     mode = hunting.least_damped_mode(system, found)
-    critical = lam[np.argmax(lam.real)]
+    j = np.argmin(np.abs(lam - mode.eigenvalue))  # the critical pair's member of that sign
     # As for the speed (measured 1.3e-7).
-    assert mode.frequency_hz == pytest.approx(abs(critical.imag) / (2 * math.pi), rel=1e-5)
+    assert mode.frequency_hz == pytest.approx(abs(lam[j].imag) / (2 * math.pi), rel=1e-5)
+    assert mode.yaw == pytest.approx(vectors[1, j] / vectors[0, j] * a0, rel=1e-5)
 
 
-def test_rigid_lateral_yaw_eigenvalues_equal_two_dof_at_one_speed(model):
-    contact = hunting.Contact(conicity=0.2, normal_stiffness=1e13)
+@pytest.mark.parametrize("f11, f22", [(1.0e7, 1.0e7), (1.6e7, 1.2e7)],
+                         ids=["equal", "kalker-f22-below-f11"])
+def test_rigid_lateral_yaw_eigenvalues_equal_two_dof_at_one_speed(model, f11, f22):
+    """Unequal creep coefficients tell f11 from f22."""
+    contact = hunting.Contact(conicity=0.2, normal_stiffness=1e13, longitudinal_creep=f11,
+                              lateral_creep=f22)
     suspension = hunting.Suspension()
     m, I = _rigid_mass_and_yaw_inertia(model)
     a0, b = 0.79, 1.02
     speed = 120.0
     expected = np.linalg.eigvals(_two_dof_state_matrix(speed, m, I, contact, suspension,
                                                        0.4785, a0, b))
-    expected = expected[expected.imag >= 0]
-    found = hunting.modes_at(hunting.build_system(model, contact, suspension, "rigid"),
-                             speed, hunting.HuntingOptions(count=12)).eigenvalues
+    system = hunting.build_system(model, contact, suspension, "rigid")
+    found = hunting.modes_at(system, speed, hunting.HuntingOptions(count=12)).eigenvalues
     # The contacts' compliance (1e13 N/m) moves them by 3.4e-7 and 1.0e-7 (measured:
     # ten times less at 1e14 N/m); round-off is below 1e-12.
-    for lam in expected:
+    for lam in expected[expected.imag >= 0]:
         assert np.min(np.abs(found - lam)) < 1e-6 * abs(lam), (lam, found)
+
+
+def test_rigid_bounce_is_the_contact_and_suspension_springs_in_parallel(model):
+    """The rigid wheelset's bounce (vertical translation) has no creep or gyroscopic
+    coupling: one DOF, m z'' + 2 c_z z' + 2 (k_N + k_z) z = 0, with the mass integrated
+    from the model file."""
+    contact, suspension = hunting.Contact(), hunting.Suspension()
+    m, _ = _rigid_mass_and_yaw_inertia(model)
+    k = 2 * (contact.normal_stiffness + suspension.vertical_stiffness)
+    c = 2 * suspension.vertical_damping
+    expected = complex(-c / (2 * m), math.sqrt(k / m - (c / (2 * m)) ** 2))
+    system = hunting.build_system(model, contact, suspension, "rigid")
+    found = hunting.modes_at(system, 120.0, hunting.HuntingOptions(count=12)).eigenvalues
+    # A dense 12-state solve of well-scaled matrices, and the sections' integrals summed
+    # as the finite elements sum them: round-off, some 1e-13 of |lambda|.
+    assert np.min(np.abs(found - expected)) < 1e-10 * abs(expected), (expected, found)
 
 
 # --- Flexible against rigid --------------------------------------------------------
@@ -248,6 +274,16 @@ def test_hunting_mode_couples_torsion(coarse, model):
     assert 0.01 < abs(f.torsion) < 0.2
     assert abs(r.torsion) < 1e-12
     assert abs(f.yaw) == pytest.approx(abs(r.yaw), rel=0.2)
+    # The yaw read from the shape independently: x_t of each wheel centre is the axle's
+    # v there, and yawing by psi moves a point at axle x by x*psi along x_t.
+    for mode, system in ((r, rigid), (f, flexible)):
+        (left, right), nodes = system.geometry.wheel_nodes, system.matrices.mesh.nodes
+        v = mode.shape[[DOFS_PER_NODE * left + V, DOFS_PER_NODE * right + V]]
+        chord = (v[1] - v[0]) / (nodes[right] - nodes[left]) * 0.79  # psi * a0
+        # Rigid: exact to round-off; flexible: the axle's bending between the wheels
+        # tilts them against their chord (measured 2.2 %).
+        tolerance = 1e-9 if mode is r else 0.05
+        assert mode.yaw == pytest.approx(chord, rel=tolerance)
 
 
 # --- Bad input ---------------------------------------------------------------------
