@@ -41,6 +41,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 OUR_TESTS = ("tests/test_port_truth.py", "tests/test_identities.py")
 LOOP_TESTS = ("tests/test_coupled.py", "tests/test_system.py", "tests/test_closed_loop.py")
+HUNTING_TESTS = ("tests/test_hunting.py",)
 IGNORED = shutil.ignore_patterns(".git", "build", "__pycache__", ".pytest_cache",
                                  "*.egg-info", ".venv", "*.pyc", "*.fmu")
 
@@ -128,6 +129,35 @@ MUTATIONS = (
     Mutation("monolithic-rail-damper-half", "src/wheelset/coupled.py",
              "Kr[row, 4 * j + 2 + i] = c", "Kr[row, 4 * j + 2 + i] = 0.5 * c",
              "the monolithic loop's rail-rate force halved", LOOP_TESTS),
+    Mutation("creep-coefficients-swapped", "src/wheelset/hunting.py",
+             "contact.longitudinal_creep * (Sx.T @ Sx) + contact.lateral_creep * (Sy.T @ Sy)",
+             "contact.lateral_creep * (Sx.T @ Sx) + contact.longitudinal_creep * (Sy.T @ Sy)",
+             "f11 and f22 swapped in the hunting model's creep damping", HUNTING_TESTS),
+    Mutation("hunting-yaw-by-radius", "src/wheelset/hunting.py",
+             "yaw = 0.5 * (at(nl, PSI) + at(nr, PSI)) * geo.semi_distance",
+             "yaw = 0.5 * (at(nl, PSI) + at(nr, PSI)) * geo.rolling_radius",
+             "the hunting mode's yaw scaled by r0 instead of a0", HUNTING_TESTS),
+    Mutation("normal-contact-half", "src/wheelset/hunting.py",
+             "+ contact.normal_stiffness * (Sz.T @ Sz)",
+             "+ 0.5 * contact.normal_stiffness * (Sz.T @ Sz)",
+             "the hunting model's normal contact spring halved", HUNTING_TESTS),
+    Mutation("table-beyond-minus-speed-max", "src/wheelset/stepping.py",
+             "table = self.table(h) if abs(speed) <= self.speed_max else None",
+             "table = self.table(h) if speed <= self.speed_max else None",
+             "a speed table extrapolated below -speed.max", ("tests/test_speed_tables.py",)),
+    Mutation("expression-log10", "src/wheelset/sweep/spec.py",
+             '"log": math.log}', '"log": math.log10}',
+             "log in a linked-parameter expression as log10",
+             ("tests/test_sweep.py::test_every_expression_function_means_what_numpy_means",)),
+    Mutation("cowper-m-not-squared", "src/wheelset/elements/timoshenko.py",
+             "m2 = (inner_diameter / outer_diameter) ** 2",
+             "m2 = (inner_diameter / outer_diameter)",
+             "Cowper's coefficient with m for m^2", ("tests/test_timoshenko.py",)),
+    Mutation("vertical-bearing-stiffness-ignored", "src/wheelset/model.py",
+             "k = self.vertical_stiffness\n        return self.radial_stiffness if math.isnan(k) else k",
+             "k = self.vertical_stiffness\n        return self.radial_stiffness",
+             "a bearing's vertical stiffness ignored (radial used)",
+             ("tests/test_eigen.py::test_bearings_with_equal_directional_stiffnesses_are_isotropic",)),
 )
 
 
