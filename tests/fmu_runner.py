@@ -68,7 +68,7 @@ def simulate(job):
 class Slave:
     """One instance driven through fmpy's low-level FMI 2.0 interface."""
 
-    def __init__(self, fmu, name="instance", unzipped=None):
+    def __init__(self, fmu, name="instance", unzipped=None, start_values=None):
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
@@ -81,7 +81,7 @@ class Slave:
                              instanceName=name)
         self.log = []
         self.fmu.instantiate(callbacks=self._callbacks(), loggingOn=True)
-        self.start()
+        self.start(start_values)
 
     def _callbacks(self):
         from ctypes import byref
@@ -102,9 +102,10 @@ class Slave:
         self._keep = callbacks  # the host must keep the callbacks alive
         return callbacks
 
-    def start(self):
+    def start(self, values=None):
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
+        self.set(values)
         self.fmu.exitInitializationMode()
         self.t = 0.0
 
@@ -279,10 +280,43 @@ def simulate_each(job):
     return out
 
 
+def feedthrough(job):
+    """Finite differences of the outputs after one step of ``h`` against each input:
+    a fresh instance per run (inputs ``job["inputs"]`` set from initialization on,
+    then each input moved by
+    ``job["delta"]`` times its value); ``change[j, i]`` output j's change for input i."""
+    base = dict(job["inputs"])
+
+    def outputs_with(values, k):
+        slave = Slave(job["fmu"], name=f"run{k}", start_values=values)
+        return slave.run(1, job["h"])[0], slave
+
+    reference, slave = outputs_with(base, 0)
+    inputs = [v.name for v in slave.md.modelVariables if v.causality == "input"]
+    changes = []
+    for k, name in enumerate(inputs, start=1):
+        moved = {**base, name: base[name] * (1.0 + job["delta"])}
+        changes.append(outputs_with(moved, k)[0] - reference)
+    return dict(inputs=np.array(inputs), outputs=np.array(slave.outputs),
+                reference=reference, change=np.array(changes).T)
+
+
+def held_outputs(job):
+    """After ``steps`` steps with ``inputs``: the outputs, then the outputs again after
+    every input is set to ``moved`` without a step (direct feedthrough would show)."""
+    slave = Slave(job["fmu"])
+    before = slave.run(job["steps"], job["h"], job["inputs"])[-1]
+    inputs = [v.name for v in slave.md.modelVariables if v.causality == "input"]
+    slave.set({name: job["moved"].get(name, 1e3) for name in inputs})
+    after = np.array(slave.fmu.getReal([slave.vr[n] for n in slave.outputs]))
+    return dict(before=before, after=after, outputs=np.array(slave.outputs))
+
+
 SCENARIOS = dict(simulate=simulate, state=state, instances=instances,
                  variable_step=variable_step, step_status=step_status, libcosim=libcosim,
                  two_models=two_models, validate=validate, foreign_state=foreign_state,
-                 simulate_each=simulate_each)
+                 simulate_each=simulate_each, feedthrough=feedthrough,
+                 held_outputs=held_outputs)
 
 
 def main(job_file, result_file):

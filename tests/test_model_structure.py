@@ -1,0 +1,76 @@
+"""Each FMU's ``<ModelStructure>`` against its behaviour: the outputs' declared direct
+dependencies equal the inputs that finite differences of the outputs show.
+
+The component FMUs (contact, rolling contact, suspension) are static laws: an output
+depends on an input when moving that input alone changes the output after one step.
+The wheelset FMU's outputs are its states read out (``y = C x``): none lists an input,
+and setting every input without a step leaves them as they were.
+Every FMU run happens in a subprocess (:mod:`fmu_runner`)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+import zipfile
+
+import numpy as np
+import pytest
+from fmu_helpers import built_fmu, reduced_for_fmu, run_scenario  # noqa: F401
+from native_helpers import native_build, native_dir, native_fmu  # noqa: F401
+
+from wheelset.components import COMPONENTS, build_component
+
+#: Every input away from zero (so that a product with it shows), the spin at a forward
+#: travel of about 100 m/s (the rolling contact needs a positive travel speed).
+BASE = 1e-3
+SPIN = -200.0
+
+
+def declared_dependencies(path) -> dict[str, set[str]]:
+    """Output name -> the input names its ``dependencies`` list, from the FMU's XML."""
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    variables = root.find("ModelVariables").findall("ScalarVariable")
+    names = {str(i + 1): sv.get("name") for i, sv in enumerate(variables)}
+    out = {}
+    for unknown in root.find("ModelStructure").find("Outputs").findall("Unknown"):
+        listed = (unknown.get("dependencies") or "").split()
+        out[names[unknown.get("index")]] = {names[i] for i in listed}
+    return out
+
+
+@pytest.mark.parametrize("kind", sorted(COMPONENTS))
+def test_component_outputs_depend_on_exactly_the_declared_inputs(kind, tmp_path):
+    path = build_component(kind, tmp_path / f"{kind}.fmu", step=1e-4)
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    inputs = [sv.get("name") for sv in root.iter("ScalarVariable")
+              if sv.get("causality") == "input"]
+    base = {name: (SPIN if name == "omega" else BASE) for name in inputs}
+    r = run_scenario(dict(scenario="feedthrough", fmu=str(path), h=1e-4, inputs=base,
+                          delta=0.1), tmp_path)
+    change = np.abs(r["change"])
+    # Linear laws: a dependency moves the output by its coefficient times 1e-4 (in this
+    # FMU set at least 1e-4 of the largest output); round-off of a few terms is 1e-15 of
+    # it, so 1e-9 of the largest output tells the two apart.
+    scale = max(np.abs(r["reference"]).max(), change.max())
+    found = {str(name): {str(i) for i, moved in zip(r["inputs"], row)
+                         if moved > 1e-9 * scale}
+             for name, row in zip(r["outputs"], change)}
+    assert found == declared_dependencies(path)
+    assert any(found.values())  # the differences do see dependencies
+
+
+@pytest.mark.parametrize("backend", ["native", "pythonfmu"])
+def test_wheelset_outputs_depend_on_no_input(backend, request, tmp_path):
+    path = request.getfixturevalue("native_fmu" if backend == "native" else "built_fmu")
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    inputs = {sv.get("name") for sv in root.iter("ScalarVariable")
+              if sv.get("causality") == "input"}
+    declared = declared_dependencies(path)
+    assert len(declared) >= 20 and not any(deps & inputs for deps in declared.values())
+    forces = {"omega": 300.0, "F_left_wheel_z": -2e4, "F_right_wheel_y": 5e3}
+    r = run_scenario(dict(scenario="held_outputs", fmu=str(path), h=1e-4, steps=20,
+                          inputs=forces, moved={"omega": -500.0}), tmp_path)
+    assert np.abs(r["before"]).max() > 0
+    np.testing.assert_array_equal(r["after"], r["before"])  # bit for bit: nothing computed
