@@ -145,6 +145,29 @@ def test_a_response_that_outgrows_double_precision_is_refused(fmu, reduced_for_f
 
 # --------------------------------------------------------------------------- Model Exchange
 
+@pytest.mark.parametrize("speed", [-650.0, -300.0, 450.0])
+def test_model_exchange_derivatives_are_the_state_equation(native_fmu, reduced_for_fmu,  # noqa: F811
+                                                           tmp_path, speed):
+    """``fmi2GetDerivatives`` of the native binary at negative and positive speeds equals
+    ``A(omega) x + B u`` computed here from the reduced model's matrices, for a random
+    state and forces on every input."""
+    r = reduced_for_fmu
+    rng = np.random.default_rng(7)
+    x = rng.standard_normal(r.n_states) * np.repeat([1e-6, 1e-3], r.n_states // 2)
+    u = rng.standard_normal(r.n_inputs) * 1e4
+    values = {"omega": speed, **dict(zip(r.input_names, u.tolist())),
+              **{f"x[{i + 1}]": float(v) for i, v in enumerate(x)}}
+    out = run_scenario(dict(scenario="me_speed", fmu=str(native_fmu), values=values, bad=[]),
+                       tmp_path)
+    assert list(out["derivative_status"]) == ["ok"]
+    expected = r.A0 @ x + speed * (r.A1 @ x) + r.B @ u
+    # One matrix-vector product summed in another order: round-off of the largest term.
+    np.testing.assert_allclose(out["derivatives"][0], expected, rtol=0,
+                               atol=1e-12 * np.abs(expected).max())
+    flipped = r.A0 @ x - speed * (r.A1 @ x) + r.B @ u
+    assert np.abs(flipped - expected).max() > 1e-6 * np.abs(expected).max()  # it shows
+
+
 def test_model_exchange_refuses_the_speed_and_keeps_its_derivatives(
         native_fmu, reduced_for_fmu, tmp_path):  # noqa: F811
     """``fmi2SetReal`` of omega beyond the range returns fmi2Error and leaves the
