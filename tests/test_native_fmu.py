@@ -401,6 +401,28 @@ def test_c_host_loads_two_instances_steps_restores_and_frees(c_host, native_dir)
     assert "all checks passed" in done.stdout
 
 
+@pytest.mark.parametrize("speed", [-450.0, 450.0])
+def test_c_host_model_exchange_derivatives_are_the_state_equation(c_host, native_dir,
+                                                                  reduced_for_fmu, speed):
+    """``fmi2GetDerivatives`` called from C at a negative and a positive speed, for the
+    host's state and forces, against ``A(omega) x + B u`` from the reduced model."""
+    r = reduced_for_fmu
+    library = native_dir / "binaries" / "linux64" / "WheelsetRu1sh.so"
+    done = subprocess.run([str(c_host), str(library), _guid(native_dir), "derivatives",
+                           repr(speed), str(r.n_states)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    found = np.array([float(line) for line in done.stdout.split()])
+    x = 1e-6 * np.arange(1, r.n_states + 1) * np.where(np.arange(r.n_states) % 2, -1.0, 1.0)
+    u = np.zeros(r.n_inputs)
+    u[:6] = 1e3 * np.arange(1, 7)  # the host's six forces (value references 1 to 6)
+    assert list(r.input_names[:6]) == [f"F_{w}_wheel_{a}" for w in ("left", "right")
+                                       for a in "xyz"]
+    expected = r.A0 @ x + speed * (r.A1 @ x) + r.B @ u
+    # One matrix-vector product summed in another order: round-off of the largest term.
+    np.testing.assert_allclose(found, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+
+
 def test_c_host_runs_clean_under_valgrind(c_host, native_dir):
     valgrind = shutil.which("valgrind")
     assert valgrind, "valgrind is not installed (.ci/run installs it: apt-get install valgrind)"

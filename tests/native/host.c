@@ -6,6 +6,10 @@
  *                                 step, reset, free; exit 0 when all holds
  *     host LIBRARY GUID bench N   time N steps at constant speed and N in a run-up;
  *                                 prints "constant_us=... runup_us=..." per step
+ *     host LIBRARY GUID derivatives OMEGA NX
+ *                                 Model Exchange: states x[i] = 1e-6 (i + 1) (-1)^i,
+ *                                 forces 1e3 (j + 1), omega OMEGA; prints the NX
+ *                                 derivatives one per line (%.17g)
  *
  * Value references (those of the model description): 0 omega, 1.. the forces, then the
  * outputs; VR_OUTPUT0 and the counts come from the command line's model (see below).
@@ -47,6 +51,12 @@ typedef struct {
     fmi2SerializeFMUstateTYPE *serialize;
     fmi2DeSerializeFMUstateTYPE *deserialize;
 } Api;
+
+typedef struct {
+    fmi2EnterContinuousTimeModeTYPE *enter_continuous;
+    fmi2SetContinuousStatesTYPE *set_states;
+    fmi2GetDerivativesTYPE *get_derivatives;
+} ModelExchangeApi;
 
 static int failures = 0;
 
@@ -227,9 +237,44 @@ static int bench(const Api *api, const char *guid, const fmi2CallbackFunctions *
     return 0;
 }
 
+/* The derivatives of Model Exchange at omega for a known state and known forces. */
+static int derivatives(const Api *api, const ModelExchangeApi *me, const char *guid,
+                       const fmi2CallbackFunctions *cb, double omega, int nx) {
+    fmi2Component c = api->instantiate("me", fmi2ModelExchange, guid, "", cb, fmi2False,
+                                       fmi2False);
+    if (c == NULL) {
+        fprintf(stderr, "fmi2Instantiate failed\n");
+        return 2;
+    }
+    double *x = malloc(sizeof(double) * (size_t)nx), *dx = malloc(sizeof(double) * (size_t)nx);
+    EXPECT(api->setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK, "setup");
+    EXPECT(api->enter_init(c) == fmi2OK, "enter initialization");
+    EXPECT(api->exit_init(c) == fmi2OK, "exit initialization");
+    EXPECT(me->enter_continuous(c) == fmi2OK, "enter continuous-time mode");
+    fmi2ValueReference vr[1 + N_INPUTS];
+    double value[1 + N_INPUTS];
+    vr[0] = VR_OMEGA;
+    value[0] = omega;
+    for (int j = 0; j < N_INPUTS; j++) {
+        vr[1 + j] = VR_FORCE + j;
+        value[1 + j] = 1e3 * (j + 1);
+    }
+    EXPECT(api->set_real(c, vr, 1 + N_INPUTS, value) == fmi2OK, "set omega and forces");
+    for (int i = 0; i < nx; i++) x[i] = 1e-6 * (i + 1) * (i % 2 ? -1.0 : 1.0);
+    EXPECT(me->set_states(c, x, (size_t)nx) == fmi2OK, "set states");
+    EXPECT(me->get_derivatives(c, dx, (size_t)nx) == fmi2OK, "get derivatives");
+    for (int i = 0; i < nx; i++) printf("%.17g\n", dx[i]);
+    api->terminate(c);
+    api->free_instance(c);
+    free(x);
+    free(dx);
+    return failures == 0 ? 0 : 1;
+}
+
 int main(int argc, char **argv) {
     if (argc < 4) {
-        fprintf(stderr, "usage: %s LIBRARY GUID check|bench N\n", argv[0]);
+        fprintf(stderr, "usage: %s LIBRARY GUID check | bench N | derivatives OMEGA NX\n",
+                argv[0]);
         return 2;
     }
     void *library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
@@ -248,9 +293,17 @@ int main(int argc, char **argv) {
         load(library, "fmi2DeSerializeFMUstate"),
     };
     const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
-    int result = strcmp(argv[3], "bench") == 0
-                     ? bench(&api, argv[2], &callbacks, argc > 4 ? atoi(argv[4]) : 20000)
-                     : check(&api, argv[2], &callbacks);
+    int result;
+    if (strcmp(argv[3], "derivatives") == 0 && argc == 6) {
+        const ModelExchangeApi me = {load(library, "fmi2EnterContinuousTimeMode"),
+                                     load(library, "fmi2SetContinuousStates"),
+                                     load(library, "fmi2GetDerivatives")};
+        result = derivatives(&api, &me, argv[2], &callbacks, atof(argv[4]), atoi(argv[5]));
+    } else if (strcmp(argv[3], "bench") == 0) {
+        result = bench(&api, argv[2], &callbacks, argc > 4 ? atoi(argv[4]) : 20000);
+    } else {
+        result = check(&api, argv[2], &callbacks);
+    }
     dlclose(library);
     if (result == 0 && strcmp(argv[3], "check") == 0) printf("host: all checks passed\n");
     return result == 0 ? 0 : 1;
