@@ -48,7 +48,7 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
 
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
 
     speed_max = load_model(args.model).speed_max
     cli = [sys.executable, "-m", "wheelset.cli"]

@@ -6,7 +6,7 @@
 In one run, on the same mesh (ROSS's shaft elements without shear, with rotary inertia
 and gyroscopics: the assembled matrices are checked equal to ours first):
 
-- our sweep (``wheelset.campbell.sweep``, mode continuation) at ``--speeds`` speeds;
+- our sweep (``wheelset.fe.campbell.sweep``, mode continuation) at ``--speeds`` speeds;
 - ROSS's ``Rotor.run_campbell`` at ``--ross-speeds`` of them (it takes about 0.6 s a
   speed; its time per speed does not depend on how many);
 - a dense ``scipy.linalg.eig`` of the state matrix at every speed, the accuracy
@@ -40,10 +40,10 @@ import numpy as np
 import scipy.linalg as sla
 from threadpoolctl import threadpool_limits
 
-from wheelset.assembly import assemble, damping_spec, system_at
-from wheelset.campbell import sweep
-from wheelset.eigen import state_matrix
-from wheelset.model import load_model
+from wheelset.fe.assembly import assemble, damping_spec, system_at
+from wheelset.fe.campbell import sweep
+from wheelset.fe.eigen import state_matrix
+from wheelset.fe.model import load_model
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEEDUP_TARGET = 200.0

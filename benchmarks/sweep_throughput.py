@@ -37,7 +37,7 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 
-from wheelset.model import parse_model  # noqa: E402
+from wheelset.fe.model import parse_model  # noqa: E402
 from wheelset.sweep import RunOptions, cluster_client, load_study, run_sweep  # noqa: E402
 from wheelset.sweep.evaluate import evaluate  # noqa: E402
 
@@ -68,7 +68,7 @@ def _import_modules() -> None:
     them already): done before the clock starts, and timed apart."""
     import wheelset.threads  # noqa: F401
 
-    import wheelset.campbell  # noqa: F401
+    import wheelset.fe.campbell  # noqa: F401
     import wheelset.reduction  # noqa: F401
     import wheelset.stepping  # noqa: F401
     import wheelset.sweep.evaluate  # noqa: F401

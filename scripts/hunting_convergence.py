@@ -20,7 +20,7 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from wheelset import hunting  # noqa: E402
-from wheelset.model import Model, load_model  # noqa: E402
+from wheelset.fe.model import Model, load_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Mesh sizes ``max_element_length`` [m] and reduction bands ``fmax`` [Hz] studied.

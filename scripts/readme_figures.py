@@ -308,11 +308,11 @@ ROUND_OFF = "round-off level: moves with the BLAS build"
 def _paper(sources: Sources) -> SimpleNamespace:
     import scipy.linalg as sla
 
-    from wheelset.assembly import DampingSpec, assemble, damping_spec, system_at
-    from wheelset.campbell import ScanOptions
-    from wheelset.eigen import EigenOptions, modes, state_matrix, without_rigid_zeros
-    from wheelset.model import load_model, parse_model
-    from wheelset.paper import paper_tables
+    from wheelset.fe.assembly import DampingSpec, assemble, damping_spec, system_at
+    from wheelset.fe.campbell import ScanOptions
+    from wheelset.fe.eigen import EigenOptions, modes, state_matrix, without_rigid_zeros
+    from wheelset.fe.model import load_model, parse_model
+    from wheelset.fe.paper import paper_tables
 
     model = load_model(sources.model)
     matrices = assemble(model)
@@ -412,10 +412,10 @@ def _(r):
 
 @group("campbell", 4)
 def _campbell(sources: Sources) -> SimpleNamespace:
-    from wheelset.assembly import assemble, damping_spec
-    from wheelset.campbell import SweepOptions, critical_speeds, sweep, threshold_scan
-    from wheelset.eigen import EigenOptions
-    from wheelset.model import load_model
+    from wheelset.fe.assembly import assemble, damping_spec
+    from wheelset.fe.campbell import SweepOptions, critical_speeds, sweep, threshold_scan
+    from wheelset.fe.eigen import EigenOptions
+    from wheelset.fe.model import load_model
 
     # What `wheelset campbell` computes: its default 101 speeds and 8 branches, the
     # scan by Arnoldi.
@@ -461,7 +461,7 @@ def _(r):
 
 def _report(sources: Sources, **options) -> SimpleNamespace:
     """What `wheelset reduce` computes: the reduction and its truncation-error report."""
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
     from wheelset.reduction import ReductionOptions, reduce_model, truncation_error
 
     model = load_model(sources.model)
@@ -556,8 +556,8 @@ def _(r):
 
 @group("free", 11)
 def _free(sources: Sources) -> SimpleNamespace:
-    from wheelset.assembly import assemble, damping_spec, system_at
-    from wheelset.eigen import modes
+    from wheelset.fe.assembly import assemble, damping_spec, system_at
+    from wheelset.fe.eigen import modes
 
     found = _report(sources, supports="free")
     free = assemble(found.model, supports="free")
@@ -619,7 +619,7 @@ def _fmu(sources: Sources) -> SimpleNamespace:
     from wheelset import stepping
     from wheelset.fmu import default_step, reduce_for_fmu
     from wheelset.fmu_validation import validate
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
     from wheelset.native.build import NativeOptions, build_native_fmu
 
     if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
@@ -681,7 +681,7 @@ def _euler(sources: Sources) -> SimpleNamespace:
     """Forward Euler's step limit over the FMU's admitted speeds, as build_fmu.py prints
     it, for the default model and the variants the README compares."""
     from wheelset.fmu import euler_limit, reduce_for_fmu, speed_limit
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
     from wheelset.reduction import ReductionOptions, reduce_model
 
     model = load_model(sources.model)
@@ -788,7 +788,7 @@ def _free_wheelset(desc, model=None):
 def _system_stability(sources: Sources) -> SimpleNamespace:
     from wheelset import coupled, coupling_study, cosim, track
     from wheelset.fmu import reduce_for_fmu
-    from wheelset.model import parse_model
+    from wheelset.fe.model import parse_model
 
     desc = _description(sources)
     reduced = _free_wheelset(desc)
@@ -951,7 +951,7 @@ def _(r):
 def _hunting(sources: Sources) -> SimpleNamespace:
     """What `wheelset hunting MODEL --conicity 0.05 0.2 0.4 --reduced 500` computes."""
     from wheelset import hunting
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
 
     model = load_model(sources.model)
     basis = hunting.reduced_basis(model, 500.0)
@@ -1023,9 +1023,9 @@ def _hunting_checks(sources: Sources) -> SimpleNamespace:
     """Klingel's limit and the rigid limit (the checks of tests/test_hunting.py), the
     geometry and the rigid wheelset's mass."""
     from wheelset import hunting
-    from wheelset.assembly import rigid_motions
-    from wheelset.campbell import ScanOptions
-    from wheelset.model import load_model
+    from wheelset.fe.assembly import rigid_motions
+    from wheelset.fe.campbell import ScanOptions
+    from wheelset.fe.model import load_model
 
     model = load_model(sources.model)
     coarse = hunting.with_mesh(model, 0.2)  # mesh-converged to 1e-8 for hunting
@@ -1117,7 +1117,7 @@ def _convergence(sources: Sources, conicity: float, bands) -> SimpleNamespace:
     from hunting_convergence import MESHES, band_convergence, mesh_convergence
 
     from wheelset import hunting
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
 
     model = load_model(sources.model)
     contact = hunting.Contact(conicity=conicity)

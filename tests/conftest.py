@@ -1,7 +1,7 @@
 """Shared helpers and fixtures: the default model file and small models built in memory.
 
 Test models are built from the dictionary a TOML file parses to, through
-:func:`wheelset.model.parse_model`, so every one of them passes the same validation as a
+:func:`wheelset.fe.model.parse_model`, so every one of them passes the same validation as a
 user's file.
 """
 
@@ -23,9 +23,9 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 
-from wheelset.assembly import assemble, damping_spec, system_at  # noqa: E402
-from wheelset.eigen import EigenOptions, modes  # noqa: E402
-from wheelset.model import load_model, parse_model  # noqa: E402
+from wheelset.fe.assembly import assemble, damping_spec, system_at  # noqa: E402
+from wheelset.fe.eigen import EigenOptions, modes  # noqa: E402
+from wheelset.fe.model import load_model, parse_model  # noqa: E402
 
 # The FMU fixtures (the default model reduced and built once per session) are plugins, so
 # that every test module shares one instance of each instead of building its own.

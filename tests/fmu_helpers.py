@@ -92,7 +92,7 @@ def fmpy_command(fmu: Path, csv: Path, *options: str,
 def reduced_for_fmu():
     """The default model reduced for the FMU (with its stability threshold)."""
     from wheelset.fmu import reduce_for_fmu
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
 
     return reduce_for_fmu(load_model(DEFAULT_MODEL))
 

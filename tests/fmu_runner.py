@@ -225,7 +225,7 @@ def two_models(job):
 def validate(job):
     """The time-domain validation of :mod:`wheelset.fmu_validation`."""
     from wheelset import fmu_validation, statespace
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
 
     report = fmu_validation.validate(job["fmu"], load_model(job["model"]),
                                      statespace.load(job["reduced"]))

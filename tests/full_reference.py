@@ -3,8 +3,8 @@ path: the README's port definitions written out again, and an exact integration 
 full model.
 
 Nothing here uses the reduction, the stepping module, the port maps of
-:mod:`wheelset.ports` or the state-space module: only the assembled matrices
-(:func:`wheelset.assembly.assemble`, :func:`wheelset.assembly.system_at`), the mesh
+:mod:`wheelset.fe.ports` or the state-space module: only the assembled matrices
+(:func:`wheelset.fe.assembly.assemble`, :func:`wheelset.fe.assembly.system_at`), the mesh
 nodes and the model's own numbers.
 
 Port definitions (README, "Ports"):
@@ -34,7 +34,7 @@ import math
 import numpy as np
 import scipy.linalg as sla
 
-from wheelset.assembly import assemble, damping_spec, system_at
+from wheelset.fe.assembly import assemble, damping_spec, system_at
 
 DOFS_PER_NODE = 6  # README: [u, v, w, phi, theta, psi]
 TRANSLATION = slice(0, 3)

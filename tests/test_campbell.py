@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wheelset.assembly import damping_spec, system_at
-from wheelset.campbell import (ScanOptions, SweepOptions, critical_speeds, mac_matrix,
+from wheelset.fe.assembly import damping_spec, system_at
+from wheelset.fe.campbell import (ScanOptions, SweepOptions, critical_speeds, mac_matrix,
                                scan_stability, stability_threshold, sweep)
-from wheelset.eigen import modes
+from wheelset.fe.eigen import modes
 
 
 @pytest.fixture(scope="module")

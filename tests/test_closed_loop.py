@@ -309,7 +309,7 @@ def test_stable_step_hardly_depends_on_the_wheel_mass(package, stability, defaul
     import copy
 
     from wheelset.fmu import reduce_for_fmu
-    from wheelset.model import parse_model
+    from wheelset.fe.model import parse_model
     from wheelset.reduction import ReductionOptions
 
     desc = package["desc"]
@@ -348,7 +348,7 @@ def test_undamped_contact_springs_on_the_ground_model(default_model):
 def test_reduced_loop_poles_are_the_finite_element_loop_poles(package):
     """The FMU's reduced model closed with the same springs has the finite-element
     loop's poles below 200 Hz to 1e-6 (truncation is not what the ERA check sees)."""
-    from wheelset.eigen import match_eigenvalues
+    from wheelset.fe.eigen import match_eigenvalues
 
     desc = package["desc"]
     for omega in (0.0, -700.0):

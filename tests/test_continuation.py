@@ -12,12 +12,12 @@ import pytest
 import scipy.linalg as sla
 
 from conftest import shaft_model
-from wheelset.assembly import assemble, damping_spec, speed_terms, system_at
-from wheelset.campbell import SweepOptions, sweep, whole_pairs
-from wheelset.continuation import ContinuationOptions, continue_branches
-from wheelset.eigen import EigenOptions, modes, state_matrix
+from wheelset.fe.assembly import assemble, damping_spec, speed_terms, system_at
+from wheelset.fe.campbell import SweepOptions, sweep, whole_pairs
+from wheelset.fe.continuation import ContinuationOptions, continue_branches
+from wheelset.fe.eigen import EigenOptions, modes, state_matrix
 from wheelset.exceptions import EigenSolverError
-from wheelset.model import parse_model
+from wheelset.fe.model import parse_model
 
 SPEEDS = np.linspace(0.0, 700.0, 15)
 

@@ -12,8 +12,8 @@ import pytest
 import scipy.signal as signal
 
 from wheelset import coupled, cosim, track
-from wheelset.assembly import assemble, damping_spec, system_at
-from wheelset.eigen import match_eigenvalues
+from wheelset.fe.assembly import assemble, damping_spec, system_at
+from wheelset.fe.eigen import match_eigenvalues
 from wheelset.coupling_study import delay_limit, single_mass_radius, single_mass_stable_step
 
 CONTACT = track.ContactParameters()

@@ -10,10 +10,10 @@ import scipy.linalg as sla
 from scipy.optimize import brentq
 
 from conftest import ARNOLDI, DENSE, model_modes, of_kind
-from wheelset.assembly import assemble, damping_spec, system_at
-from wheelset.eigen import EigenOptions, modes, state_matrix, zero_eigenvalues
+from wheelset.fe.assembly import assemble, damping_spec, system_at
+from wheelset.fe.eigen import EigenOptions, modes, state_matrix, zero_eigenvalues
 from wheelset.exceptions import EigenSolverError, FrameError
-from wheelset.model import parse_model
+from wheelset.fe.model import parse_model
 
 SPEEDS = [pytest.param(w, id=f"W={w:g}") for w in (150.0, 450.0, 700.0)]
 DAMPINGS = ["rotating", "stationary"]
@@ -197,7 +197,7 @@ def test_a_slowly_growing_real_mode_is_not_taken_for_the_rigid_spin(default_mode
     """A torsion spring of negative stiffness -k makes the spin diverge at
     lambda = +sqrt(k/I): a real eigenvalue far below the old |lambda| < 0.05 rad/s that
     was taken for the rigid spin.  It must be reported as computed, and its growth seen."""
-    from wheelset.campbell import max_growth_rate
+    from wheelset.fe.campbell import max_growth_rate
 
     system = system_at(default_matrices, 300.0, damping_spec(default_model))
     spin = system.rigid_motions[:, 1]

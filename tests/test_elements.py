@@ -8,11 +8,11 @@ import pytest
 import scipy.linalg as sla
 
 from conftest import STEEL, disk, model_modes, pin, rigid_count, shaft_dict, shaft_model
-from wheelset.assembly import assemble, damping_spec, system_at
-from wheelset.elements import PHI, PSI, THETA, U, V, W
-from wheelset.elements import bearing, shaft
-from wheelset.elements import disk as disk_element
-from wheelset.model import parse_model
+from wheelset.fe.assembly import assemble, damping_spec, system_at
+from wheelset.fe.elements import PHI, PSI, THETA, U, V, W
+from wheelset.fe.elements import bearing, shaft
+from wheelset.fe.elements import disk as disk_element
+from wheelset.fe.model import parse_model
 
 E, G, RHO = STEEL["youngs_modulus"], STEEL["shear_modulus"], STEEL["density"]
 LENGTH = 0.3

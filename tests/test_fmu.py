@@ -273,7 +273,7 @@ def test_free_variant_fmu_is_named_for_it_and_validates(tmp_path):
     from fmpy import read_model_description
 
     from wheelset.fmu import build_fmu, reduce_for_fmu
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
     from wheelset.reduction import ReductionOptions
 
     reduced = reduce_for_fmu(load_model(ROOT / "models" / "ru1sh_wheelset.toml"),

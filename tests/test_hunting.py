@@ -18,10 +18,10 @@ from scipy.optimize import brentq
 
 from conftest import DEFAULT_MODEL_PATH
 from wheelset import hunting
-from wheelset.campbell import ScanOptions
+from wheelset.fe.campbell import ScanOptions
 from wheelset.cli import main
 from wheelset.exceptions import ModelError
-from wheelset.model import load_model
+from wheelset.fe.model import load_model
 
 
 #: Travel speeds that bracket the default wheelset's critical speed at conicity 0.2

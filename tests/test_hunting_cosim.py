@@ -24,8 +24,8 @@ import pytest
 import scipy.sparse as sp
 
 from wheelset import hunting, system, track
-from wheelset.elements import DOFS_PER_NODE, PSI, U, V
-from wheelset.ports import contact_kinematics
+from wheelset.fe.elements import DOFS_PER_NODE, PSI, U, V
+from wheelset.fe.ports import contact_kinematics
 from wheelset.identify import EraOptions, era
 
 ROOT = Path(__file__).resolve().parents[1]

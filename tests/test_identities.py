@@ -17,10 +17,10 @@ from conftest import DENSE, shaft_dict
 from fmu_helpers import FORCES, run_scenario
 from full_reference import AXLE_TO_TRACK, FullModel
 
-from wheelset.assembly import assemble, damping_spec, system_at
-from wheelset.eigen import modes
+from wheelset.fe.assembly import assemble, damping_spec, system_at
+from wheelset.fe.eigen import modes
 from wheelset.fmu import build_fmu, reduce_for_fmu
-from wheelset.model import parse_model
+from wheelset.fe.model import parse_model
 
 FORCE = dict(zip(FORCES, (1.0e3, 5.0e3, -2.0e4, -2.0e3, -3.0e3, -1.5e4)),
              T_left_wheel=2.0e3, T_right_wheel=-1.2e3)

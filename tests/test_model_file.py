@@ -9,9 +9,9 @@ import re
 import numpy as np
 import pytest
 
-from wheelset.assembly import build_mesh
+from wheelset.fe.assembly import build_mesh
 from wheelset.exceptions import ModelError
-from wheelset.model import ShaftTheory, load_model, parse_model
+from wheelset.fe.model import ShaftTheory, load_model, parse_model
 
 VALID = {
     "name": "test_axle",

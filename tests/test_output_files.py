@@ -38,7 +38,7 @@ def md(folder: Path) -> list[Path]:
 
 def npz(folder: Path) -> list[Path]:
     """As ``wheelset reduce`` and build_fmu.py write the reduced model."""
-    from wheelset.model import parse_model
+    from wheelset.fe.model import parse_model
     from wheelset.reduction import ReductionOptions, reduce_model
 
     data = tomllib.loads(MODEL.read_text())

@@ -21,7 +21,7 @@ from fmu_helpers import DEFAULT_MODEL, FORCES, run_scenario
 from full_reference import FullModel
 
 from wheelset.fmu import BACKENDS, build, reduce_for_fmu
-from wheelset.model import parse_model
+from wheelset.fe.model import parse_model
 
 H = 1e-4
 STEPS = 500

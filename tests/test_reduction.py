@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wheelset.assembly import assemble, damping_spec, system_at
-from wheelset.campbell import ScanOptions, stability_threshold
-from wheelset.eigen import EigenOptions, modes
+from wheelset.fe.assembly import assemble, damping_spec, system_at
+from wheelset.fe.campbell import ScanOptions, stability_threshold
+from wheelset.fe.eigen import EigenOptions, modes
 from wheelset.exceptions import ReductionError
-from wheelset.model import parse_model
-from wheelset.ports import contact_kinematics
+from wheelset.fe.model import parse_model
+from wheelset.fe.ports import contact_kinematics
 from wheelset.reduction import (ReductionOptions, full_frequency_response, full_static_gain,
                                 gain_error, reduce_model, reduced_stability_threshold,
                                 rigid_body_modes)
@@ -260,7 +260,7 @@ def _nutation_error(default_data, stiffening: float, speed: float = 500.0) -> fl
     body's ``W*Ip/Id``, with ``E`` and ``G`` multiplied by ``stiffening``."""
     import copy
 
-    from wheelset.assembly import rigid_motions
+    from wheelset.fe.assembly import rigid_motions
 
     data = copy.deepcopy(default_data)
     data["material"]["youngs_modulus"] *= stiffening

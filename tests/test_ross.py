@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from conftest import DENSE, spectral_radius
-from wheelset.assembly import assemble, damping_spec, system_at
-from wheelset.eigen import modes
-from wheelset.model import parse_model
+from wheelset.fe.assembly import assemble, damping_spec, system_at
+from wheelset.fe.eigen import modes
+from wheelset.fe.model import parse_model
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")  # ROSS's import warns about optional property libraries

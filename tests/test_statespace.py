@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from wheelset import statespace
-from wheelset.model import parse_model
+from wheelset.fe.model import parse_model
 from wheelset.reduction import reduce_model
 from wheelset.statespace import FORMAT_VERSION, StateSpaceFileError, load, save
 

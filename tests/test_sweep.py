@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from wheelset.assembly import assemble, damping_spec, system_at
-from wheelset.campbell import max_growth_rate
+from wheelset.fe.assembly import assemble, damping_spec, system_at
+from wheelset.fe.campbell import max_growth_rate
 from wheelset.cli import main
-from wheelset.eigen import EigenOptions, modes, state_matrix
-from wheelset.model import parse_model
+from wheelset.fe.eigen import EigenOptions, modes, state_matrix
+from wheelset.fe.model import parse_model
 from wheelset.sweep import (ResultStore, RunOptions, StudyError, load_study, model_hash,
                             parse_study, run_sweep, run_variant, sensitivities)
 from wheelset.sweep.evaluate import assemble_data, pulse_response

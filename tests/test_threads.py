@@ -8,9 +8,10 @@ import pytest
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from conftest import DEFAULT_MODEL_PATH, shaft_model
-from wheelset import cli, eigen
-from wheelset.assembly import assemble, damping_spec, system_at
-from wheelset.campbell import SweepOptions, sweep
+from wheelset import cli
+from wheelset.fe import eigen
+from wheelset.fe.assembly import assemble, damping_spec, system_at
+from wheelset.fe.campbell import SweepOptions, sweep
 from wheelset.threads import BLAS_THREADS
 
 CALLER_THREADS = 2

@@ -14,9 +14,9 @@ import scipy.linalg as sla
 from conftest import (STEEL, model_modes, observed_rate, pair_frequencies, shaft_dict,
                       spectral_radius)
 from test_elements import SECTIONS, V_PLANE, W_PLANE, T, block, rigid_motions
-from wheelset.assembly import assemble
-from wheelset.elements import PSI, V, shaft, timoshenko
-from wheelset.model import parse_model
+from wheelset.fe.assembly import assemble
+from wheelset.fe.elements import PSI, V, shaft, timoshenko
+from wheelset.fe.model import parse_model
 
 E, G, RHO = STEEL["youngs_modulus"], STEEL["shear_modulus"], STEEL["density"]
 NU = E / (2 * G) - 1

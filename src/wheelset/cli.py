@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .assembly import DAMPING_CHOICES, FRAMES, assemble, damping_spec, system_at
+from .fe.assembly import DAMPING_CHOICES, FRAMES, assemble, damping_spec, system_at
 from .commandline import (add_command, finite_float, parse, positive_int, progress_of,
                           reported, speed_count)
-from .eigen import EigenOptions, ModeSet, modes
+from .fe.eigen import EigenOptions, ModeSet, modes
 from .fileio import check_writable
-from .model import load_model
+from .fe.model import load_model
 from .hunting_cli import add_hunting_command
 from .reduction_cli import add_reduce_command
 from .sweep.cli import add_sweep_command
@@ -63,7 +63,7 @@ def _print_modes(found: ModeSet) -> None:
 
 
 def cmd_mesh(args) -> int:
-    from .assembly import build_mesh, shear_coefficient
+    from .fe.assembly import build_mesh, shear_coefficient
 
     model = load_model(args.model)
     mesh = build_mesh(model)
@@ -117,7 +117,7 @@ def cmd_modes(args) -> int:
 
 
 def cmd_campbell(args) -> int:
-    from .campbell import SweepOptions, critical_speeds, sweep, threshold_scan
+    from .fe.campbell import SweepOptions, critical_speeds, sweep, threshold_scan
     from .plots.campbell import campbell_diagram
     from .fileio import write_text
 
@@ -184,7 +184,7 @@ def cmd_shapes(args) -> int:
 
 
 def cmd_paper(args) -> int:
-    from .paper import paper_tables
+    from .fe.paper import paper_tables
 
     tables = paper_tables(load_model(args.model))
     if args.json:

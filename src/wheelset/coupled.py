@@ -37,10 +37,10 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from . import track
-from .assembly import Matrices, assemble, damping_spec, rigid_motions, system_at
-from .elements import DOFS_PER_NODE, U, V, W
-from .model import Model
-from .ports import TRACK_AXES, contact_kinematics
+from .fe.assembly import Matrices, assemble, damping_spec, rigid_motions, system_at
+from .fe.elements import DOFS_PER_NODE, U, V, W
+from .fe.model import Model
+from .fe.ports import TRACK_AXES, contact_kinematics
 
 #: Rail channels of one contact, in :func:`close_loop`'s input order.
 RAIL_CHANNELS = ("r_y", "r_z", "r_rate_y", "r_rate_z")

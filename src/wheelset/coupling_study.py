@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import coupled, cosim, track
-from .eigen import match_eigenvalues
+from .fe.eigen import match_eigenvalues
 from .fmu_validation import PoleMatch, ValidationOptions, match_poles
 from .identify import EraOptions, IdentifiedPoles, era
 from .stepping import zoh

@@ -41,7 +41,7 @@ import numpy as np
 from . import statespace, stepping
 from .exceptions import FmuBuildError
 from .fileio import atomic_path
-from .model import Model
+from .fe.model import Model
 from .reduction import ReductionOptions, reduce_model, reduced_stability_threshold
 from .statespace import ReducedModel
 
@@ -213,7 +213,7 @@ def omega_bounds(reduced: ReducedModel, options: FmuOptions = FmuOptions()) -> d
 
 
 def port_description(name: str) -> str:
-    """A sentence for a port of :mod:`wheelset.ports` from its name."""
+    """A sentence for a port of :mod:`wheelset.fe.ports` from its name."""
     kind, rest = name.split("_", 1)
     if kind == "phi" and rest.startswith("rate_"):
         return f"elastic torsion rate of {rest[5:]} about the axle"

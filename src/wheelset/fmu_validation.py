@@ -7,7 +7,7 @@ pulse on every wheel input (different amplitudes and signs, so that symmetric an
 antisymmetric modes, both planes and torsion are all excited).  The poles are identified
 from the outputs alone by ERA over all outputs together (:mod:`wheelset.identify`), on
 the free response that starts ``settle`` after the pulse, and matched to the full FE
-eigenvalues at that speed, one to one (:func:`wheelset.eigen.match_eigenvalues`: no
+eigenvalues at that speed, one to one (:func:`wheelset.fe.eigen.match_eigenvalues`: no
 identified pole stands for two FE modes).  Targets, for every elastic FE mode below
 ``fmax/2`` that the pulse excites: frequency within ``frequency_target`` relative,
 decay (or growth) rate within ``decay_target`` relative.  Whether a mode is excited is
@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from .assembly import assemble, damping_spec, system_at
-from .eigen import EigenOptions, match_eigenvalues, modes
+from .fe.assembly import assemble, damping_spec, system_at
+from .fe.eigen import EigenOptions, match_eigenvalues, modes
 from .identify import EraOptions, IdentifiedPoles, era
-from .model import Model
+from .fe.model import Model
 from .statespace import ReducedModel
 
 

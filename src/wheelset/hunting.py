@@ -3,7 +3,7 @@ with linear creep forces, one linear model per travel speed.
 
 The system
 ----------
-The free finite-element wheelset (:func:`wheelset.assembly.assemble` with
+The free finite-element wheelset (:func:`wheelset.fe.assembly.assemble` with
 ``supports="free"``: shaft, wheels, gyroscopic terms, the model file's material damping)
 spins at ``omega = -V/r0`` (README, "Ports": forward travel along ``x_t`` turns the axle
 about ``-x``).  Coordinates are perturbations seen from a reference frame that moves
@@ -18,7 +18,7 @@ along the track at the travel speed ``V``: the bogie frame, held fixed in that f
   not modelled (it enters the lateral dynamics only through the gravitational stiffness).
 * **Creep forces**, Kalker's linear theory, longitudinal and lateral (spin creepage
   left out, see below), at each contact point, from the track-frame velocity of the
-  wheel's material at the contact point (rows ``S`` of :func:`wheelset.ports.
+  wheel's material at the contact point (rows ``S`` of :func:`wheelset.fe.ports.
   contact_kinematics`: translation, the wheel's yaw rate times the contact offset, the
   roll rate times the radius, and the wheel's torsion rate ``r0*phi'``, so the elastic
   torsion between the wheels is part of the longitudinal creepage)::
@@ -47,14 +47,14 @@ no flange contact, creepages small enough for the forces to stay below saturatio
 The rigid wheelset
 ------------------
 The same machinery with the wheelset made rigid: the six rigid motions of the axle
-(:func:`wheelset.assembly.rigid_motions`) as a Ritz basis.  Projected, they give the
+(:func:`wheelset.fe.assembly.rigid_motions`) as a Ritz basis.  Projected, they give the
 exact mass and inertia of the finite-element wheelset (shaft and wheels), its
 gyroscopic coupling, and the same suspension and contact terms.
 
 Results
 -------
 :func:`analyse` scans the travel speed for the lowest speed at which a mode grows
-(:func:`wheelset.campbell.scan_stability` on the least damping coefficient), and gives
+(:func:`wheelset.fe.campbell.scan_stability` on the least damping coefficient), and gives
 the hunting frequency and mode shape there and the eigenvalues over speed (root locus).
 """
 
@@ -67,14 +67,14 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .assembly import Matrices, SecondOrderSystem, assemble, damping_spec, rigid_motions, \
+from .fe.assembly import Matrices, SecondOrderSystem, assemble, damping_spec, rigid_motions, \
     system_at
-from .campbell import ScanOptions, least_damping, scan_stability
-from .eigen import EigenOptions, ModeSet, modes, state_matrix, without_rigid_zeros
-from .elements import DOFS_PER_NODE, PHI, PSI, U
+from .fe.campbell import ScanOptions, least_damping, scan_stability
+from .fe.eigen import EigenOptions, ModeSet, modes, state_matrix, without_rigid_zeros
+from .fe.elements import DOFS_PER_NODE, PHI, PSI, U
 from .exceptions import ModelError
-from .model import Model
-from .ports import contact_kinematics
+from .fe.model import Model
+from .fe.ports import contact_kinematics
 from .progress import bar
 
 VARIANTS = ("flexible", "rigid", "reduced")
@@ -200,7 +200,7 @@ class HuntingOptions:
         Modes computed at each speed, by ``|lambda|`` (the free spin's zero included).
     arnoldi_extra : int
         Eigenvalues the Arnoldi solver of the full model computes beyond ``2*count``
-        (:class:`wheelset.eigen.EigenOptions` ``extra``): the creep forces give
+        (:class:`wheelset.fe.eigen.EigenOptions` ``extra``): the creep forces give
         overdamped modes of large ``|lambda|`` at low speed.
     sweep : int
         Speeds of the root locus, ``speed_min .. speed_max``.
@@ -471,10 +471,10 @@ def _eigen_options(system: HuntingSystem, options: HuntingOptions) -> EigenOptio
 def modes_at(system: HuntingSystem, speed: float,
              options: HuntingOptions = HuntingOptions()) -> ModeSet:
     """The lowest ``options.count`` modes at travel speed ``speed`` [m/s], the exact
-    zeros of the free rigid motions first (:func:`wheelset.eigen.modes`).
+    zeros of the free rigid motions first (:func:`wheelset.fe.eigen.modes`).
 
     The Ritz variants are solved densely here, with the same exact zeros
-    (:func:`wheelset.eigen.zero_eigenvalues`); their coordinates are not nodal DOFs, so
+    (:func:`wheelset.fe.eigen.zero_eigenvalues`); their coordinates are not nodal DOFs, so
     their modes are not classified (kind ``mixed``).
     """
     lin = linear_model(system, speed)
@@ -504,7 +504,7 @@ def _ritz_modes(lin: SecondOrderSystem, count: int, options: EigenOptions,
 
 def _moving(found: ModeSet) -> np.ndarray:
     """Eigenvalues other than the exact zeros of the free rigid motions (the spin, and
-    without suspension the longitudinal translation), which :func:`wheelset.eigen.modes`
+    without suspension the longitudinal translation), which :func:`wheelset.fe.eigen.modes`
     reports as exactly 0."""
     return found.eigenvalues[found.eigenvalues != 0]
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from . import hunting
 from .commandline import add_command, progress_of, stages_of
 from .fileio import write_text
-from .model import load_model
+from .fe.model import load_model
 
 _DEFAULT_CONTACT = hunting.Contact()
 _DEFAULT_SUSPENSION = hunting.Suspension()

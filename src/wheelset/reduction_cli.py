@@ -17,7 +17,7 @@ import numpy as np
 from . import statespace
 from .commandline import add_command, progress_of
 from .fileio import atomic_path, check_writable, write_text
-from .model import load_model
+from .fe.model import load_model
 from .reduction import ErrorReport, ReductionOptions, ReportOptions, finish, reduce_model, \
     truncation_error
 

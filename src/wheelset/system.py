@@ -46,8 +46,8 @@ from . import coupled, track
 from .fileio import atomic_path
 from .fmu import BACKENDS as fmu_backends
 from .exceptions import ModelError
-from .model import Model, load_model
-from .ports import TRACK_AXES
+from .fe.model import Model, load_model
+from .fe.ports import TRACK_AXES
 from .progress import bar
 
 WHEELSET = "wheelset"

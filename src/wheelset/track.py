@@ -3,7 +3,7 @@ and primary suspension, as linear force laws.
 
 Frames and signs
 ----------------
-Track frame as in :mod:`wheelset.ports`: ``x`` direction of travel, ``y`` lateral towards
+Track frame as in :mod:`wheelset.fe.ports`: ``x`` direction of travel, ``y`` lateral towards
 the left wheel, ``z`` up.  Every interface quantity is a track-frame component.
 
 - Contact (per wheel): a vertical and a lateral spring and damper between the wheel's

@@ -11,10 +11,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from ..assembly import Mesh  # noqa: E402
-from ..campbell import Campbell, CriticalSpeed  # noqa: E402
-from ..eigen import ModeSet  # noqa: E402
-from ..elements import PHI, U, V, W  # noqa: E402
+from ..fe.assembly import Mesh  # noqa: E402
+from ..fe.campbell import Campbell, CriticalSpeed  # noqa: E402
+from ..fe.eigen import ModeSet  # noqa: E402
+from ..fe.elements import PHI, U, V, W  # noqa: E402
 from ..fileio import atomic_path  # noqa: E402
 
 _KIND_COLOURS = {"forward": "tab:blue", "backward": "tab:orange", "torsional": "tab:green",

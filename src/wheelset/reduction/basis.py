@@ -28,10 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from ..assembly import Matrices, rigid_motions
-from ..elements import DOFS_PER_NODE, PHI, PSI, THETA, U, V, W
+from ..fe.assembly import Matrices, rigid_motions
+from ..fe.elements import DOFS_PER_NODE, PHI, PSI, THETA, U, V, W
 from ..exceptions import ReductionError
-from ..ports import Ports
+from ..fe.ports import Ports
 
 
 @dataclass(frozen=True)

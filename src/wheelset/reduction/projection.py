@@ -25,11 +25,11 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .. import __version__
-from ..assembly import Matrices, assemble, damping_spec, system_at
-from ..campbell import ScanOptions, StabilityScan, scan_stability, threshold_scan
-from ..eigen import EigenOptions
-from ..model import Model
-from ..ports import Ports, build_ports
+from ..fe.assembly import Matrices, assemble, damping_spec, system_at
+from ..fe.campbell import ScanOptions, StabilityScan, scan_stability, threshold_scan
+from ..fe.eigen import EigenOptions
+from ..fe.model import Model
+from ..fe.ports import Ports, build_ports
 from ..statespace import ReducedModel
 from ..threads import limited_blas
 from .basis import ElasticStatics, ReductionOptions, RitzBasis, ritz_basis
@@ -92,7 +92,7 @@ def reduce_model(model: Model, options: ReductionOptions = ReductionOptions(),
 
     Examples
     --------
-    >>> from wheelset.model import load_model
+    >>> from wheelset.fe.model import load_model
     >>> r = reduce_model(load_model("models/ru1sh_wheelset.toml"))   # doctest: +SKIP
     >>> r.reduced.A(300.0).shape                                       # doctest: +SKIP
     (32, 32)
@@ -167,7 +167,7 @@ def reduced_stability_scan(reduced: ReducedModel, speed_max: float,
                            progress: bool = False) -> StabilityScan:
     """Stability scan of a reduced model: the lowest speed where some eigenvalue of
     ``A(W)`` (less the zeros of carried rigid-body coordinates,
-    :meth:`ReducedModel.elastic_eigenvalues`) grows (:func:`wheelset.campbell.scan_stability`)."""
+    :meth:`ReducedModel.elastic_eigenvalues`) grows (:func:`wheelset.fe.campbell.scan_stability`)."""
     return scan_stability(reduced.elastic_eigenvalues, speed_max, options, progress)
 
 
@@ -182,7 +182,7 @@ def full_stability_scan(reduction: Reduction, speed_max: float,
                         options: ScanOptions = ScanOptions(),
                         eigen: EigenOptions = EigenOptions()) -> StabilityScan | None:
     """Stability scan of the full FE model over the modes of the band
-    (:func:`wheelset.campbell.threshold_scan`)."""
+    (:func:`wheelset.fe.campbell.threshold_scan`)."""
     count = reduction.basis.n_modes + reduction.basis.all_rigid.shape[1] + 4
     return threshold_scan(reduction.matrices, damping_spec(reduction.model), speed_max,
                           count, eigen, options)

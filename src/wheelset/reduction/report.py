@@ -9,9 +9,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..eigen import EigenOptions, match_eigenvalues, modes
-from ..assembly import damping_spec, system_at
-from ..campbell import ScanOptions
+from ..fe.eigen import EigenOptions, match_eigenvalues, modes
+from ..fe.assembly import damping_spec, system_at
+from ..fe.campbell import ScanOptions
 from ..exceptions import ReductionError
 from ..progress import bar
 from ..statespace import ReducedModel
@@ -176,7 +176,7 @@ def gain_error(full: np.ndarray, reduced: np.ndarray) -> float:
 def compare_modes(full: np.ndarray, kinds, reduced: np.ndarray, speed: float, band: float,
                   decay_floor: float) -> list[ModeError]:
     """Each elastic full-model eigenvalue (upper half plane, under ``band`` [Hz]) against
-    its reduced eigenvalue, matched one to one (:func:`wheelset.eigen.match_eigenvalues`):
+    its reduced eigenvalue, matched one to one (:func:`wheelset.fe.eigen.match_eigenvalues`):
     no reduced eigenvalue stands for two full ones.  A full mode left without a reduced
     one (the reduced model has fewer) gets ``reduced = nan`` and infinite errors."""
     candidates = reduced[reduced.imag >= 0]

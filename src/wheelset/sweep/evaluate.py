@@ -2,14 +2,14 @@
 
 - Frequency [Hz] and damping coefficient ``D`` of named Campbell branches at given
   speeds: ``forward1`` is the lowest forward-whirl branch of the tracked Campbell
-  diagram (:func:`wheelset.campbell.sweep`, branches ordered by ``|lambda|`` at rest,
+  diagram (:func:`wheelset.fe.campbell.sweep`, branches ordered by ``|lambda|`` at rest,
   kinds from the highest speed), ``torsional1`` the lowest torsional one.  The given
   speeds are points of the sweep, so these are eigenvalues there, not interpolations.
 - Critical speeds [rad/s]: the lowest crossing of each named whirl branch with the
   1x line, and the lowest of every tracked whirl branch
-  (:func:`wheelset.campbell.critical_speeds`; linear interpolation between sweep
+  (:func:`wheelset.fe.campbell.critical_speeds`; linear interpolation between sweep
   points, an error of the order of the branch's curvature times the squared speed step).
-- The stability threshold [rad/s] (:func:`wheelset.campbell.threshold_scan`); nan
+- The stability threshold [rad/s] (:func:`wheelset.fe.campbell.threshold_scan`); nan
   where every mode is stable up to ``speed.max`` (or the model has no damping).
 - Optionally a time-domain quantity: the peak of chosen outputs after a rectangular
   force pulse on one input, at a held speed.  It is computed from the variant's reduced
@@ -33,9 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ..assembly import Matrices, assemble, damping_spec
+from ..fe.assembly import Matrices, assemble, damping_spec
 from ..exceptions import EigenSolverError, FrameError, ModelError, ReductionError
-from ..model import Model, parse_model
+from ..fe.model import Model, parse_model
 from ..threads import blas_threads
 
 BRANCH_KINDS = ("forward", "backward", "torsional", "axial")
@@ -57,7 +57,7 @@ class Pulse:
     Attributes
     ----------
     input : str
-        Input port (:mod:`wheelset.ports`), e.g. ``F_left_wheel_z``.
+        Input port (:mod:`wheelset.fe.ports`), e.g. ``F_left_wheel_z``.
     amplitude : float
         [N] (a force) or [N m] (a torque).
     duration : float
@@ -101,9 +101,9 @@ class Quantities:
     critical_speeds, stability_threshold : bool
         Whether to compute them.
     threshold_grid : int
-        Coarse grid of the stability scan (:class:`wheelset.campbell.ScanOptions`).
+        Coarse grid of the stability scan (:class:`wheelset.fe.campbell.ScanOptions`).
     solver : {"arnoldi", "dense", "auto"}
-        Eigen-solver (:class:`wheelset.eigen.EigenOptions`).
+        Eigen-solver (:class:`wheelset.fe.eigen.EigenOptions`).
     pulse : Pulse or None
         The time-domain quantity, if any.
     """
@@ -177,8 +177,8 @@ def evaluate(model: Model, quantities: Quantities, matrices: Matrices | None = N
         The model's assembled matrices, when another variant of the same structure
         (differing only in damping or speed range) has them already.
     """
-    from ..campbell import ScanOptions, SweepOptions, critical_speeds, sweep, threshold_scan
-    from ..eigen import EigenOptions
+    from ..fe.campbell import ScanOptions, SweepOptions, critical_speeds, sweep, threshold_scan
+    from ..fe.eigen import EigenOptions
 
     q = quantities
     matrices = assemble(model) if matrices is None else matrices

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ModelError
-from ..model import _ARRAY_KEYS, _TABLE_KEYS, parse_model
+from ..fe.model import _ARRAY_KEYS, _TABLE_KEYS, parse_model
 from .evaluate import BRANCH_KINDS, Pulse, Quantities
 
 SAMPLING_METHODS = ("lhs", "random")
@@ -304,7 +304,7 @@ def model_hash(data: dict) -> str:
 
 def structure_hash(data: dict) -> str:
     """:func:`model_hash` of the entries that the assembled matrices depend on: all but
-    :data:`MATRIX_FREE_TABLES` (damping enters only at :func:`wheelset.assembly.system_at`,
+    :data:`MATRIX_FREE_TABLES` (damping enters only at :func:`wheelset.fe.assembly.system_at`,
     the speed range only the analyses).  Variants with equal structure hashes share one
     assembly."""
     return model_hash({k: v for k, v in data.items() if k not in MATRIX_FREE_TABLES})
@@ -638,8 +638,8 @@ def _pulse(raw: Any, where: str, p: _Problems, model) -> Pulse | None:
     inputs = outputs = None
     units: dict[str, str] = {}
     if model is not None:
-        from ..assembly import build_mesh
-        from ..ports import build_ports
+        from ..fe.assembly import build_mesh
+        from ..fe.ports import build_ports
 
         ports = build_ports(model, build_mesh(model))
         inputs, outputs = ports.input_names, ports.output_names

@@ -1,7 +1,7 @@
 """Timoshenko shaft element (shear deformation and rotary inertia), 2 nodes, 12 DOFs.
 
 DOF order ``[u1, v1, w1, phi1, theta1, psi1, u2, v2, w2, phi2, theta2, psi2]``, as in
-:mod:`wheelset.elements.shaft`.  In bending the section rotations ``psi`` (about z) and
+:mod:`wheelset.fe.elements.shaft`.  In bending the section rotations ``psi`` (about z) and
 ``theta`` (about y) are now independent of the slopes: the shear strains are
 ``gamma_y = v' - psi`` and ``gamma_z = w' + theta``, and the element stores
 
@@ -19,7 +19,7 @@ in the v-plane (DOFs ``v1, psi1, v2, psi2``)::
            6(s - s^2)/l,  -2s + 3s^2 + Phi s] / (1 + Phi)
 
 and the w-plane the same with ``-theta`` in place of ``psi``.  ``Phi = 0`` gives the
-cubic Hermite element of :mod:`wheelset.elements.shaft` (with rotary inertia), which
+cubic Hermite element of :mod:`wheelset.fe.elements.shaft` (with rotary inertia), which
 stays the default: these functions are used only for ``[shaft] theory = "timoshenko"``.
 Axial and torsion parts are the same linear rods.  Every matrix is integrated from the
 fields by 4-point Gauss-Legendre quadrature, exact for these polynomials.

@@ -31,8 +31,8 @@ import scipy.sparse.linalg as spla
 from scipy.optimize import linear_sum_assignment
 
 from .assembly import SecondOrderSystem, dof_groups, rotation_generator
-from .exceptions import EigenSolverError
-from .threads import limited_blas
+from ..exceptions import EigenSolverError
+from ..threads import limited_blas
 
 KINDS = ("forward", "backward", "torsional", "axial", "rigid", "mixed")
 
@@ -114,7 +114,7 @@ class EigenOptions:
         ARPACK iteration limit; past it :class:`EigenSolverError` is raised, never a
         silent switch to another solver.
     rigid_residual : float
-        A rigid motion ``r`` of the axle (:func:`wheelset.assembly.rigid_motions`) is
+        A rigid motion ``r`` of the axle (:func:`wheelset.fe.assembly.rigid_motions`) is
         free, a rigid-body mode, when the stiffness leaves it unstrained:
         ``||K r||`` at most ``rigid_residual * || |K| |r| ||`` (1-norms; ``|K| |r|`` is
         the magnitude of the stiffness terms acting on ``r``, the scale of round-off in
@@ -244,7 +244,7 @@ def modes(system: SecondOrderSystem, count: int = 8, options: EigenOptions = Eig
     Parameters
     ----------
     system : SecondOrderSystem
-        From :func:`wheelset.assembly.system_at`.
+        From :func:`wheelset.fe.assembly.system_at`.
     count : int
         Number of modes (one of each conjugate pair).
     options : EigenOptions

@@ -2,7 +2,7 @@
 
 Frames
 ------
-Axle frame (:mod:`wheelset.elements`): ``x`` along the axle from its left end, node DOFs
+Axle frame (:mod:`wheelset.fe.elements`): ``x`` along the axle from its left end, node DOFs
 ``[u, v, w, phi, theta, psi]``.  Track frame (docs/physics.md): ``x_t`` longitudinal
 (direction of travel), ``y_t`` lateral, ``z_t`` vertical up, right-handed.  The axle
 lies across the track with its left end on the left, so ``y_t`` points from the right
@@ -70,7 +70,7 @@ import numpy as np
 from .assembly import Mesh
 from .elements import DOFS_PER_NODE, PHI, PSI, THETA, U, V, W
 from .elements import bearing as bearing_element
-from .exceptions import ReductionError
+from ..exceptions import ReductionError
 from .model import Model
 
 #: Track axis -> (axle DOF, sign) for translations: track x = axle y, y = -axle x, z = axle z.

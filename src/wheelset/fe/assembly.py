@@ -30,7 +30,7 @@ from .elements import bearing as bearing_element
 from .elements import disk as disk_element
 from .elements import shaft as shaft_element
 from .elements import timoshenko
-from .exceptions import FrameError
+from ..exceptions import FrameError
 from .model import Model
 
 #: Points closer than this are one mesh node [m].

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .exceptions import ModelError
+from ..exceptions import ModelError
 
 DAMPING_FRAMES = ("rotating", "stationary")
 SHAFT_THEORIES = ("euler-bernoulli", "timoshenko")
@@ -86,7 +86,7 @@ class Bearing:
     """A linear bearing at one axle position.
 
     ``longitudinal_stiffness`` and ``vertical_stiffness`` (track frame, see
-    :mod:`wheelset.ports`) default to ``radial_stiffness``; a bearing where they differ is
+    :mod:`wheelset.fe.ports`) default to ``radial_stiffness``; a bearing where they differ is
     anisotropic, and the rotating-frame analysis refuses such a model.
     """
 

@@ -1,7 +1,7 @@
 """Speed sweeps: Campbell diagram, critical speeds and the stability threshold.
 
 By default each branch is followed from one speed to the next by mode continuation
-(:mod:`wheelset.continuation`), so it keeps its identity where frequencies cross.  With
+(:mod:`wheelset.fe.continuation`), so it keeps its identity where frequencies cross.  With
 ``SweepOptions(method="solve")`` every speed is solved and the modes are matched by the
 modal assurance criterion (MAC) of their complex shapes, with a one-to-one assignment
 (``scipy.optimize.linear_sum_assignment``).
@@ -18,8 +18,8 @@ from scipy.optimize import brentq, linear_sum_assignment
 from .assembly import DampingSpec, Matrices, speed_terms, system_at
 from .continuation import ContinuationOptions, continue_branches
 from .eigen import EigenOptions, EigenvalueMeasures, classify, modes
-from .progress import bar
-from .threads import limited_blas
+from ..progress import bar
+from ..threads import limited_blas
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,7 @@ class SweepOptions:
         Solver of the first speed, and of every speed with ``method="solve"``.
     method : {"continuation", "solve"}
         ``continuation``: the first speed solved, every branch then followed by Newton's
-        method on the full model (:mod:`wheelset.continuation`); ``solve``: an
+        method on the full model (:mod:`wheelset.fe.continuation`); ``solve``: an
         eigen-solution at every speed, branches matched by MAC.
     continuation : ContinuationOptions
     """
@@ -109,11 +109,11 @@ def sweep(matrices: Matrices, speeds, damping: DampingSpec, frame: str = "inerti
     Parameters
     ----------
     matrices : Matrices
-        From :func:`wheelset.assembly.assemble`.
+        From :func:`wheelset.fe.assembly.assemble`.
     speeds : array_like
         Increasing spin speeds [rad/s].
     damping : DampingSpec
-        From :func:`wheelset.assembly.damping_spec`.
+        From :func:`wheelset.fe.assembly.damping_spec`.
     frame : {"inertial", "rotating"}
     options : SweepOptions
     progress : bool
@@ -196,7 +196,7 @@ def elastic_eigenvalues(matrices: Matrices, speed: float, damping: DampingSpec,
     """Eigenvalues of the lowest ``count`` modes at a speed, less the free rigid motions.
 
     Only the exact zeros of the free rigid motions (see
-    :func:`wheelset.eigen.zero_eigenvalues`) are left out; every other eigenvalue
+    :func:`wheelset.fe.eigen.zero_eigenvalues`) are left out; every other eigenvalue
     counts, a slowly growing real one too.
     """
     found = modes(system_at(matrices, speed, damping), count, options)

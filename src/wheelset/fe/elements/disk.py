@@ -4,7 +4,7 @@ matrix corrected as docs/physics.md explains).
 DOF order of the node ``[u, v, w, phi, theta, psi]``.  In the fixed frame the disk adds
 its mass and a gyroscopic coupling of the tilts; the paper's rotating-frame ``G_D`` and
 corrected ``K_Dw`` follow from these by the frame substitution (see
-:mod:`wheelset.assembly`), which the tests check.
+:mod:`wheelset.fe.assembly`), which the tests check.
 """
 
 from __future__ import annotations

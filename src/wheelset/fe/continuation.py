@@ -33,7 +33,7 @@ from scipy.linalg import blas, lapack
 from scipy.sparse.csgraph import connected_components
 
 from .assembly import SpeedTerms
-from .exceptions import EigenSolverError
+from ..exceptions import EigenSolverError
 
 
 @dataclass(frozen=True)
@@ -185,7 +185,7 @@ def continue_branches(terms: SpeedTerms, speeds: np.ndarray, eigenvalues: np.nda
     Parameters
     ----------
     terms : SpeedTerms
-        From :func:`wheelset.assembly.speed_terms`.
+        From :func:`wheelset.fe.assembly.speed_terms`.
     speeds : ndarray, shape (n_speeds,)
         Strictly increasing [rad/s].
     eigenvalues : ndarray of complex, shape (n_branches,)
