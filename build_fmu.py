@@ -33,7 +33,7 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 
-from wheelset import statespace  # noqa: E402
+from wheelset.reduction import statespace  # noqa: E402
 from wheelset.fe.assembly import SUPPORTS  # noqa: E402
 from wheelset.commandline import add_quiet, error, reported  # noqa: E402
 from wheelset.fileio import atomic_path, write_text  # noqa: E402

@@ -185,7 +185,7 @@ def c_host_step(fmu: Path, folder: Path, steps: int = 20000,
 
 
 def main(argv) -> int:
-    from wheelset import statespace
+    from wheelset.reduction import statespace
     from wheelset.fmu import build_fmu
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

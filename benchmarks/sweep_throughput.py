@@ -70,7 +70,7 @@ def _import_modules() -> None:
 
     import wheelset.fe.campbell  # noqa: F401
     import wheelset.reduction  # noqa: F401
-    import wheelset.stepping  # noqa: F401
+    import wheelset.reduction.stepping  # noqa: F401
     import wheelset.sweep.evaluate  # noqa: F401
 
 

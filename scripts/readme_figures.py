@@ -616,7 +616,7 @@ def _fmu(sources: Sources) -> SimpleNamespace:
     binary that runs here; the other platforms' compile changes no number)."""
     import platform
 
-    from wheelset import stepping
+    from wheelset.reduction import stepping
     from wheelset.fmu import default_step, reduce_for_fmu
     from wheelset.fmu_validation import validate
     from wheelset.fe.model import load_model

@@ -224,7 +224,8 @@ def two_models(job):
 
 def validate(job):
     """The time-domain validation of :mod:`wheelset.fmu_validation`."""
-    from wheelset import fmu_validation, statespace
+    from wheelset import fmu_validation
+    from wheelset.reduction import statespace
     from wheelset.fe.model import load_model
 
     report = fmu_validation.validate(job["fmu"], load_model(job["model"]),

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from fmu_helpers import ROOT, constant_input, damaged_copy, fmpy_command, run_scenario
 
-from wheelset import statespace
-from wheelset.stepping import Stepper
+from wheelset.reduction import statespace
+from wheelset.reduction.stepping import Stepper
 
 H = 1e-4
 

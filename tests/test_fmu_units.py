@@ -11,7 +11,7 @@ import pytest
 
 from wheelset import fmu as fmu_build
 from wheelset.identify import EraOptions, era
-from wheelset.stepping import Stepper, same_step, zoh
+from wheelset.reduction.stepping import Stepper, same_step, zoh
 
 
 # --------------------------------------------------------------------------- stepping

@@ -20,7 +20,7 @@ import pytest
 import scipy.linalg as sla
 from fmu_helpers import ROOT, constant_input, exact_outputs, fmpy_command, relative, run_scenario
 
-from wheelset import statespace
+from wheelset.reduction import statespace
 
 H = 1e-4
 HERE = Path(__file__).parent

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wheelset import statespace, system
+from wheelset.reduction import statespace
+from wheelset import system
 from wheelset.fileio import atomic_path, write_text
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,5 +1,5 @@
 """Speed tables: Chebyshev interpolation of the exact step matrix over the speed range
-(:mod:`wheelset.stepping`), against matrix exponentials computed directly."""
+(:mod:`wheelset.reduction.stepping`), against matrix exponentials computed directly."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 import scipy.linalg as sla
 
 from wheelset.fmu import FmuBuildError, checked_table
-from wheelset.stepping import (SpeedTable, Stepper, TableStepper, chebyshev_weights,
+from wheelset.reduction.stepping import (SpeedTable, Stepper, TableStepper, chebyshev_weights,
                                fit_table, table_error)
 
 

@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wheelset import statespace
+from wheelset.reduction import statespace
 from wheelset.fe.model import parse_model
 from wheelset.reduction import reduce_model
-from wheelset.statespace import FORMAT_VERSION, StateSpaceFileError, load, save
+from wheelset.reduction.statespace import FORMAT_VERSION, StateSpaceFileError, load, save
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCE = ROOT / "src" / "wheelset" / "statespace.py"
+SOURCE = ROOT / "src" / "wheelset" / "reduction" / "statespace.py"
 
 
 def model_data(**damping) -> dict:

@@ -38,7 +38,7 @@ import numpy as np
 
 from . import track
 from .coupled import LinearSystem, Loop, close_loop, excitation_channels
-from .stepping import zoh
+from .reduction.stepping import zoh
 
 INITIAL_CHOICES = ("rail", "zero")
 

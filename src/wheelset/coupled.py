@@ -186,7 +186,7 @@ def free_wheelset(model: Model, speed: float, damping: str = "model") -> LinearS
 
 
 def reduced_wheelset(reduced, speed: float) -> LinearSystem:
-    """A reduced model (:class:`wheelset.statespace.ReducedModel`, free variant) at
+    """A reduced model (:class:`wheelset.reduction.statespace.ReducedModel`, free variant) at
     ``speed`` [rad/s] as a :class:`LinearSystem` with its own port names."""
     return LinearSystem(np.array(reduced.A(speed)), np.array(reduced.B), np.array(reduced.C),
                         np.array(reduced.D), tuple(reduced.input_names),

@@ -31,7 +31,7 @@ from . import coupled, cosim, track
 from .fe.eigen import match_eigenvalues
 from .fmu_validation import PoleMatch, ValidationOptions, match_poles
 from .identify import EraOptions, IdentifiedPoles, era
-from .stepping import zoh
+from .reduction.stepping import zoh
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,12 @@
-"""The package's exceptions.  Each subclasses the built-in one it refines."""
+"""The package's exceptions.  Each subclasses the built-in one it refines.
+
+One more lives beside the file format it guards:
+:class:`wheelset.reduction.statespace.StateSpaceFileError` (that module is shipped alone
+inside the FMU and may import no other module of the package; this module, below every
+stage, imports none above it).
+"""
 
 from __future__ import annotations
-
-# Defined beside the file format, which the FMU carries alone (it may import no other
-# module of the package); re-exported here so that every exception is found in one place.
-from .statespace import StateSpaceFileError  # noqa: F401
 
 
 class ModelError(ValueError):

@@ -9,8 +9,8 @@ pythonfmu's builder with state handling, the finished model description, validat
 fmpy, atomic rename).
 
 The FMU carries in its resources the reduced model (``.npz``), the module that reads it
-(:mod:`wheelset.statespace`) and the exact zero-order-hold stepping
-(:mod:`wheelset.stepping`); the slave (``fmu_src/wheelset_slave.py``) maps the FMI
+(:mod:`wheelset.reduction.statespace`) and the exact zero-order-hold stepping
+(:mod:`wheelset.reduction.stepping`); the slave (``fmu_src/wheelset_slave.py``) maps the FMI
 variables onto them and holds no physics.
 
 The model description is finished here, because pythonfmu writes neither units nor
@@ -38,12 +38,12 @@ from typing import Callable, NoReturn
 
 import numpy as np
 
-from . import statespace, stepping
+from .reduction import statespace, stepping
 from .exceptions import FmuBuildError
 from .fileio import atomic_path
 from .fe.model import Model
 from .reduction import ReductionOptions, reduce_model, reduced_stability_threshold
-from .statespace import ReducedModel
+from .reduction.statespace import ReducedModel
 
 #: Where the slave template is looked for: beside the package in a source checkout,
 #: then inside an installed package (``fmu_src/`` ships as ``wheelset.slaves``).
@@ -200,7 +200,7 @@ def euler_limit(reduced: ReducedModel, options: FmuOptions = FmuOptions(),
                 speeds: int = 401) -> statespace.EulerLimit:
     """Forward Euler's step limit of the FMU's Model Exchange over its admitted speeds,
     ``speeds`` of them evenly over ``[-speed_limit, speed_limit]``
-    (:func:`wheelset.statespace.euler_step_limit_over_speeds`)."""
+    (:func:`wheelset.reduction.statespace.euler_step_limit_over_speeds`)."""
     limit = speed_limit(reduced, options)
     return statespace.euler_step_limit_over_speeds(reduced,
                                                    np.linspace(-limit, limit, speeds))

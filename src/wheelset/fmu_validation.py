@@ -31,7 +31,7 @@ from .fe.assembly import assemble, damping_spec, system_at
 from .fe.eigen import EigenOptions, match_eigenvalues, modes
 from .identify import EraOptions, IdentifiedPoles, era
 from .fe.model import Model
-from .statespace import ReducedModel
+from .reduction.statespace import ReducedModel
 
 
 @dataclass(frozen=True)

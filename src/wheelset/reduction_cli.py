@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import statespace
+from .reduction import statespace
 from .commandline import add_command, progress_of
 from .fileio import atomic_path, check_writable, write_text
 from .fe.model import load_model

@@ -510,7 +510,7 @@ def build_wheelset_fmu(model: Model, target: str | Path, backend: str = "native"
 
 def reduced_model_of(fmu: str | Path):
     """The reduced model a pythonfmu wheelset FMU steps, read from its resources."""
-    from . import statespace
+    from .reduction import statespace
     from .fmu import MODEL_FILE
 
     with tempfile.TemporaryDirectory(prefix="wheelset_fmu_model_") as tmp:

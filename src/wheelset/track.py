@@ -56,7 +56,7 @@ the longitudinal plane; a longitudinal frame pulse does.)
 
 This module is shipped inside the component FMUs and imported there by file path: it
 imports only numpy and the standard library, and has no ``from __future__ import
-annotations`` (see :mod:`wheelset.statespace`).
+annotations`` (see :mod:`wheelset.reduction.statespace`).
 """
 
 import math

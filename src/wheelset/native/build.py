@@ -32,8 +32,8 @@ from ..fileio import atomic_path
 from ..fmu import (BASE_UNITS, FmuBuildError, FmuOptions, TableCheck, checked_table,
                    default_experiment, default_step, identifiers, in_schema_order,
                    omega_bounds, output_dependencies, speed_limit, variable_info)
-from ..statespace import ReducedModel
-from ..stepping import TABLE_TOLERANCE, Stepper
+from ..reduction.statespace import ReducedModel
+from ..reduction.stepping import TABLE_TOLERANCE, Stepper
 from .header import HeaderData, model_header, variables
 
 RUNTIME = Path(__file__).with_name("runtime")

@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 
 from ..fileio import atomic_path  # noqa: E402
 from ..reduction import ErrorReport  # noqa: E402
-from ..statespace import ReducedModel  # noqa: E402
+from ..reduction.statespace import ReducedModel  # noqa: E402
 
 #: (input, output) suffixes of the pairs plotted, for the first wheel and bearing.
 MAIN_PAIRS = (("z", "d_{w}_z"), ("x", "phi_{w}"), ("y", "d_{w}_y"), ("z", "F_{b}_z"))

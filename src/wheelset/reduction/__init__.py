@@ -10,7 +10,7 @@ Method: the Ritz basis of :mod:`.basis` (rigid-body modes, normal modes below ``
 static correction with inertia relief, augmentation vectors), onto which
 :func:`.projection.project` projects the fixed-frame equation
 ``M q'' + (W*G + B_rot + B_stat + C_b) q' + (K - W*B_rot*R) q = f``, giving
-``A(W) = A0 + W*A1`` (:func:`wheelset.statespace.speed_affine`).
+``A(W) = A0 + W*A1`` (:func:`wheelset.reduction.statespace.speed_affine`).
 
 The reduced model computes elastic deformation only: its coordinates are M-orthogonal
 to the rigid-body modes.  The full-model reference for the frequency responses is the

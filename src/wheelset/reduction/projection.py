@@ -2,7 +2,7 @@
 reference responses and the stability thresholds of both.
 
 The fixed-frame equation ``M q'' + (W*G + B_rot + B_stat + C_b) q' + (K - W*B_rot*R) q = f``
-projected onto ``T`` gives ``A(W) = A0 + W*A1`` (:func:`wheelset.statespace.speed_affine`).
+projected onto ``T`` gives ``A(W) = A0 + W*A1`` (:func:`wheelset.reduction.statespace.speed_affine`).
 
 The reduced model computes elastic deformation only: its coordinates are M-orthogonal
 to the rigid-body modes.  The full-model reference for the frequency responses is the
@@ -30,7 +30,7 @@ from ..fe.campbell import ScanOptions, StabilityScan, scan_stability, threshold_
 from ..fe.eigen import EigenOptions
 from ..fe.model import Model
 from ..fe.ports import Ports, build_ports
-from ..statespace import ReducedModel
+from .statespace import ReducedModel
 from ..threads import limited_blas
 from .basis import ElasticStatics, ReductionOptions, RitzBasis, ritz_basis
 

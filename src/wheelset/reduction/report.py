@@ -14,7 +14,7 @@ from ..fe.assembly import damping_spec, system_at
 from ..fe.campbell import ScanOptions
 from ..exceptions import ReductionError
 from ..progress import bar
-from ..statespace import ReducedModel
+from .statespace import ReducedModel
 from ..threads import limited_blas
 from .basis import ReductionOptions
 from .projection import (Reduction, full_frequency_response, full_stability_scan,

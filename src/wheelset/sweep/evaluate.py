@@ -14,7 +14,7 @@
 - Optionally a time-domain quantity: the peak of chosen outputs after a rectangular
   force pulse on one input, at a held speed.  It is computed from the variant's reduced
   model (:func:`wheelset.reduction.reduce_model`, default options) stepped with the
-  exact zero-order-hold step of :mod:`wheelset.stepping`, which is what the variant's
+  exact zero-order-hold step of :mod:`wheelset.reduction.stepping`, which is what the variant's
   FMU would step; no FMU is built (packaging and validating one per variant takes
   seconds and adds nothing to the numbers).  The peak is over the step samples.
 
@@ -217,7 +217,7 @@ def pulse_response(model: Model, matrices: Matrices, pulse: Pulse) -> np.ndarray
     """Outputs of the reduced model after each step of a pulse response from rest,
     shape ``(steps, len(pulse.outputs))``, in the outputs' units."""
     from ..reduction import ReductionOptions, reduce_model
-    from ..stepping import Stepper
+    from ..reduction.stepping import Stepper
 
     reduced = reduce_model(model, ReductionOptions(), matrices).reduced
     steps = round(pulse.time / pulse.step)

@@ -1,6 +1,6 @@
 /* Exact zero-order-hold steps of x' = (A0 + omega*A1) x + B u, and the speed tables.
  *
- * Mirrors wheelset/stepping.py.  Over a step of h with omega and u held:
+ * Mirrors wheelset/reduction/stepping.py.  Over a step of h with omega and u held:
  *
  *     x(t + h) = Ad x(t) + Bd u,    [[Ad, Bd], [0, I]] = expm([[A(omega), B], [0, 0]] h)
  *
