@@ -39,7 +39,7 @@ from wheelset.commandline import add_quiet, error, reported  # noqa: E402
 from wheelset.fileio import atomic_path, write_text  # noqa: E402
 from wheelset.fmu import (BACKENDS, build, default_step, euler_limit,  # noqa: E402
                           identifiers, reduce_for_fmu, run_then_exit, speed_limit)
-from wheelset.fmu_validation import markdown, table, validate  # noqa: E402
+from wheelset.fmu.validation import markdown, table, validate  # noqa: E402
 from wheelset.fe.model import load_model  # noqa: E402
 from wheelset.plots import validation as plots  # noqa: E402
 from wheelset.progress import Stages, wanted  # noqa: E402

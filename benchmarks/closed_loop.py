@@ -45,7 +45,7 @@ def backends() -> list[str]:
 
     found = []
     for backend in system.BACKENDS:
-        if backend == "native" and importlib.util.find_spec("wheelset.native") is None:
+        if backend == "native" and importlib.util.find_spec("wheelset.fmu.native") is None:
             continue
         found.append(backend)
     return found

@@ -62,7 +62,7 @@ MUTATIONS = (
              "self._stepper.matrices(float(self.omega), float(h))",
              "self._stepper.matrices(abs(float(self.omega)), float(h))",
              "the slave steps with |omega|"),
-    Mutation("abs-omega-native", "src/wheelset/native/runtime/model.c",
+    Mutation("abs-omega-native", "src/wheelset/fmu/native/runtime/model.c",
              "const double omega = v->omega;", "const double omega = fabs(v->omega);",
              "the native FMU's step with |omega|"),
     Mutation("bearing-force-sign", "src/wheelset/fe/ports.py",

@@ -618,9 +618,9 @@ def _fmu(sources: Sources) -> SimpleNamespace:
 
     from wheelset.reduction import stepping
     from wheelset.fmu import default_step, reduce_for_fmu
-    from wheelset.fmu_validation import validate
+    from wheelset.fmu.validation import validate
     from wheelset.fe.model import load_model
-    from wheelset.native.build import NativeOptions, build_native_fmu
+    from wheelset.fmu.native.build import NativeOptions, build_native_fmu
 
     if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
         raise RuntimeError("the FMU figures need x86_64 Linux: the build steps its "

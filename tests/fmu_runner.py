@@ -223,10 +223,10 @@ def two_models(job):
 
 
 def validate(job):
-    """The time-domain validation of :mod:`wheelset.fmu_validation`."""
-    from wheelset import fmu_validation
-    from wheelset.reduction import statespace
+    """The time-domain validation of :mod:`wheelset.fmu.validation`."""
     from wheelset.fe.model import load_model
+    from wheelset.fmu import validation as fmu_validation
+    from wheelset.reduction import statespace
 
     report = fmu_validation.validate(job["fmu"], load_model(job["model"]),
                                      statespace.load(job["reduced"]))

@@ -12,7 +12,7 @@ import pytest
 @pytest.fixture(scope="session")
 def native_build(tmp_path_factory, reduced_for_fmu):
     """``(path, TableCheck)`` of the default model's native FMU."""
-    from wheelset.native import build_native_fmu
+    from wheelset.fmu.native import build_native_fmu
 
     return build_native_fmu(reduced_for_fmu, tmp_path_factory.mktemp("native") / "ru1sh.fmu")
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from wheelset import fmu as fmu_build
-from wheelset.identify import EraOptions, era
+from wheelset.fmu.identify import EraOptions, era
 from wheelset.reduction.stepping import Stepper, same_step, zoh
 
 
@@ -106,7 +106,7 @@ def test_era_identifies_decaying_and_growing_poles_from_several_outputs():
 
 
 def _fit(poles):
-    from wheelset.identify import IdentifiedPoles
+    from wheelset.fmu.identify import IdentifiedPoles
 
     poles = np.array(poles, complex)
     return IdentifiedPoles(poles=poles, amplitudes=np.ones((len(poles), 2)),
@@ -120,7 +120,7 @@ def test_pole_matching_is_one_to_one_and_a_missing_excited_mode_fails():
     """Two FE modes close together and one identified pole between them: nearest-
     neighbour matching would give both the same pole and pass both; one to one, one of
     them has no pole and, being excited, fails."""
-    from wheelset.fmu_validation import ValidationOptions, match_poles
+    from wheelset.fmu.validation import ValidationOptions, match_poles
 
     fit = _fit([-2.05 + 402j, -2.05 - 402j, -30.0 + 1000j, -30.0 - 1000j])
     matches = match_poles(FE, ("forward", "backward", "forward"), fit,
@@ -132,7 +132,7 @@ def test_pole_matching_is_one_to_one_and_a_missing_excited_mode_fails():
 
 
 def test_a_mode_not_excited_is_not_held_to_the_targets():
-    from wheelset.fmu_validation import ValidationOptions, match_poles
+    from wheelset.fmu.validation import ValidationOptions, match_poles
 
     fit = _fit([-2.0 + 400j, -30.0 + 1000j])
     matches = match_poles(FE, ("forward", "backward", "forward"), fit,
@@ -144,7 +144,7 @@ def test_a_mode_not_excited_is_not_held_to_the_targets():
 def test_equal_fe_eigenvalues_share_one_identified_pole():
     """A lateral pair at rest is one eigenvalue with a two-dimensional eigenspace: the
     identification sees one pole, and both modes are compared with it."""
-    from wheelset.fmu_validation import ValidationOptions, match_poles
+    from wheelset.fmu.validation import ValidationOptions, match_poles
 
     pair = np.array([-10.0 + 330j, -10.0 + 330j * (1 + 1e-10)])
     matches = match_poles(pair, ("forward", "backward"), _fit([-10.0 + 330j]),

@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from wheelset import hunting, system, track
 from wheelset.fe.elements import DOFS_PER_NODE, PSI, U, V
 from wheelset.fe.ports import contact_kinematics
-from wheelset.identify import EraOptions, era
+from wheelset.fmu.identify import EraOptions, era
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = Path(__file__).with_name("system_runner.py")

@@ -346,7 +346,7 @@ def test_libcosim_runs_two_instances(native_fmu, reduced_for_fmu, tmp_path):  # 
 
 def test_two_different_native_wheelset_fmus_in_one_process(native_fmu, reduced_for_fmu,
                                                            tmp_path):  # noqa: F811
-    from wheelset.native import NativeOptions, build_native_fmu
+    from wheelset.fmu.native import NativeOptions, build_native_fmu
 
     other = replace(reduced_for_fmu.with_damping(0.0, 4e-4), stability_threshold=float("nan"),
                     metadata={**reduced_for_fmu.metadata, "model_name": "other"})
@@ -417,7 +417,7 @@ def test_c_host_runs_clean_under_valgrind(c_host, native_dir):
 def test_the_build_checks_the_compiled_binarys_steps(native_fmu, native_build,
                                                      reduced_for_fmu):  # noqa: F811
     from wheelset.fmu import FmuBuildError
-    from wheelset.native.build import check_binary_steps
+    from wheelset.fmu.native.build import check_binary_steps
 
     assert native_build[1].binary_error <= 1e-12  # TABLE_TOLERANCE, the build's own check
     from wheelset.fmu import speed_limit

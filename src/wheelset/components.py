@@ -24,10 +24,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import track
+from .exceptions import FmuBuildError
 from .fileio import atomic_path
-from .fmu import (BASE_UNITS, SLAVE_TEMPLATES, FmuBuildError, _replace_member,
-                  default_experiment, finish_tail)
-
+from .fmu.description import (BASE_UNITS, check_model_description, default_experiment,
+                              finish_tail)
+from .fmu.pythonfmu_backend import SLAVE_TEMPLATES, replace_member
 
 
 @dataclass(frozen=True)
@@ -158,7 +159,6 @@ def build_component(kind: str, target: str | Path, step: float = 1e-5) -> Path:
         When pythonfmu fails, the slave's parameters differ from :mod:`wheelset.track`'s,
         or fmpy's validation reports any problem.
     """
-    from fmpy.validation import validate_fmu
     from pythonfmu import FmuBuilder
 
     if kind not in COMPONENTS:
@@ -179,11 +179,8 @@ def build_component(kind: str, target: str | Path, step: float = 1e-5) -> Path:
         check_parameters(xml, component)
         xml = finish_model_description(xml, component, step)
         with atomic_path(target) as tmp_fmu:
-            _replace_member(raw, "modelDescription.xml", xml, tmp_fmu)
-            problems = validate_fmu(str(tmp_fmu))
-            if problems:
-                raise FmuBuildError(f"{target}: the model description does not validate:\n"
-                                    + "\n".join(f"  - {p}" for p in problems))
+            replace_member(raw, "modelDescription.xml", xml, tmp_fmu)
+            check_model_description(tmp_fmu, target)
     return Path(target)
 
 

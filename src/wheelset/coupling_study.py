@@ -7,7 +7,7 @@ stable step and what sets it.
   peak (:func:`difference`); its order is the slope of ``log(error)`` over ``log(h)``
   (:func:`observed_order`).
 - Poles: a test excitation (Hann pulses of the rails, no profile, :func:`pulse_test`),
-  ERA (:func:`wheelset.identify.era`) on the wheelset's outputs of the free response,
+  ERA (:func:`wheelset.fmu.identify.era`) on the wheelset's outputs of the free response,
   matched one to one to the monolithic eigenvalues below ``frequency_limit``
   (:func:`identify_poles`); which modes the pulse excites is predicted from the
   monolithic model's modal decomposition, not read off the identification.
@@ -29,8 +29,8 @@ import numpy as np
 
 from . import coupled, cosim, track
 from .fe.eigen import match_eigenvalues
-from .fmu_validation import PoleMatch, ValidationOptions, match_poles
-from .identify import EraOptions, IdentifiedPoles, era
+from .fmu.validation import PoleMatch, ValidationOptions, match_poles
+from .fmu.identify import EraOptions, IdentifiedPoles, era
 from .reduction.stepping import zoh
 
 
@@ -142,7 +142,7 @@ class PoleCheck:
     """Result of :func:`identify_poles`."""
 
     speed: float  #: [rad/s]
-    matches: tuple  #: of :class:`wheelset.fmu_validation.PoleMatch`
+    matches: tuple  #: of :class:`wheelset.fmu.validation.PoleMatch`
     fit: IdentifiedPoles
 
     @property

@@ -43,11 +43,11 @@ from pathlib import Path
 import numpy as np
 
 from . import coupled, track
-from .fileio import atomic_path
-from .fmu import BACKENDS as fmu_backends
 from .exceptions import ModelError
 from .fe.model import Model, load_model
 from .fe.ports import TRACK_AXES
+from .fileio import atomic_path
+from .fmu import BACKENDS as fmu_backends
 from .progress import bar
 
 WHEELSET = "wheelset"
@@ -483,7 +483,7 @@ def build_wheelset_fmu(model: Model, target: str | Path, backend: str = "native"
         ``"native"`` (generated C, no Python at run time) or ``"pythonfmu"``.
     platforms : tuple of str, optional
         Native platforms to compile (default: every one of
-        :class:`wheelset.native.NativeOptions`).
+        :class:`wheelset.fmu.native.NativeOptions`).
     step : float, optional
         The loop's communication step [s]: the FMU's default step, at which its speed
         table is built and checked, when the default-step rule gives it back exactly
@@ -502,7 +502,7 @@ def build_wheelset_fmu(model: Model, target: str | Path, backend: str = "native"
             options = dataclasses.replace(options, samples_per_period=samples)
     if backend == "pythonfmu":
         return build_fmu(reduced, target, options=options)
-    from .native import NativeOptions, build_native_fmu
+    from .fmu.native import NativeOptions, build_native_fmu
 
     native = NativeOptions() if platforms is None else NativeOptions(platforms=platforms)
     return build_native_fmu(reduced, target, options=options, native=native)[0]
@@ -510,8 +510,8 @@ def build_wheelset_fmu(model: Model, target: str | Path, backend: str = "native"
 
 def reduced_model_of(fmu: str | Path):
     """The reduced model a pythonfmu wheelset FMU steps, read from its resources."""
-    from .reduction import statespace
     from .fmu import MODEL_FILE
+    from .reduction import statespace
 
     with tempfile.TemporaryDirectory(prefix="wheelset_fmu_model_") as tmp:
         with zipfile.ZipFile(fmu) as z:

@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..fileio import atomic_path  # noqa: E402
-from ..fmu_validation import ValidationReport  # noqa: E402
+from ..fmu.validation import ValidationReport  # noqa: E402
 
 #: Outputs shown in the time-response figure (when the model has them).
 SHOWN_OUTPUTS = ("d_left_wheel_y", "d_left_wheel_z", "phi_left_wheel", "F_left_bearing_z")

@@ -123,7 +123,7 @@ class Stepper:
 # over [-speed_max, speed_max] a Chebyshev series of low degree reproduces it to
 # round-off: Phi(W) ~ sum_k c_k T_k(W / speed_max).  A step at a new speed then costs a
 # sum of a few matrices instead of a matrix exponential.  The native FMU's C runtime
-# (wheelset/native/runtime/stepping.c) implements the same fit, check and evaluation.
+# (wheelset/fmu/native/runtime/stepping.c) implements the same fit, check and evaluation.
 
 #: Worst relative error of a speed table against the exact step (each block, Ad and Bd,
 #: relative to its largest entry) that a table must meet to be used.

@@ -5,7 +5,7 @@ stability threshold and ``speed_max`` when the threshold lies in the range) the 
 simulated by ``fmpy.simulate_fmu`` with the speed held and a short rectangular force
 pulse on every wheel input (different amplitudes and signs, so that symmetric and
 antisymmetric modes, both planes and torsion are all excited).  The poles are identified
-from the outputs alone by ERA over all outputs together (:mod:`wheelset.identify`), on
+from the outputs alone by ERA over all outputs together (:mod:`wheelset.fmu.identify`), on
 the free response that starts ``settle`` after the pulse, and matched to the full FE
 eigenvalues at that speed, one to one (:func:`wheelset.fe.eigen.match_eigenvalues`: no
 identified pole stands for two FE modes).  Targets, for every elastic FE mode below
@@ -27,11 +27,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from .fe.assembly import assemble, damping_spec, system_at
-from .fe.eigen import EigenOptions, match_eigenvalues, modes
+from ..fe.assembly import assemble, damping_spec, system_at
+from ..fe.eigen import EigenOptions, match_eigenvalues, modes
+from ..fe.model import Model
+from ..reduction.statespace import ReducedModel
 from .identify import EraOptions, IdentifiedPoles, era
-from .fe.model import Model
-from .reduction.statespace import ReducedModel
 
 
 @dataclass(frozen=True)

@@ -14,10 +14,10 @@
 
 fmi2Status model_initialize(ModelInstance *instance) {
     const size_t doubles = step_work_doubles(N_STATES, N_INPUTS);
-    instance->work_doubles = allocate(instance, doubles, sizeof(double));
-    instance->work_ints = allocate(instance, N_AUGMENTED, sizeof(int));
+    instance->work_doubles = allocate(&instance->host, doubles, sizeof(double));
+    instance->work_ints = allocate(&instance->host, N_AUGMENTED, sizeof(int));
     if (instance->work_doubles == NULL || instance->work_ints == NULL) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "out of memory: the host's allocateMemory returned NULL");
         return fmi2Error;
     }
@@ -37,7 +37,7 @@ fmi2Status model_initialize(ModelInstance *instance) {
 
 static void drop_tables(ModelInstance *instance) {
     for (int i = 0; i < TABLE_SLOTS; i++) {
-        release(instance, instance->tables[i].owned);
+        release(&instance->host, instance->tables[i].owned);
         memset(&instance->tables[i], 0, sizeof(TableSlot));
     }
     instance->phi_valid = false;
@@ -45,8 +45,8 @@ static void drop_tables(ModelInstance *instance) {
 
 void model_free(ModelInstance *instance) {
     drop_tables(instance);
-    release(instance, instance->work_doubles);
-    release(instance, instance->work_ints);
+    release(&instance->host, instance->work_doubles);
+    release(&instance->host, instance->work_ints);
     instance->work_doubles = NULL;
     instance->work_ints = NULL;
 }
@@ -91,7 +91,7 @@ static void use_damping(ModelInstance *instance) {
         }
     }
     if (instance->damped_valid)
-        log_message(instance, fmi2OK, "logAll",
+        log_message(&instance->host, fmi2OK, "logAll",
                     "damping a = %g 1/s, b = %g s: A0, A1 re-derived, speed tables dropped",
                     a, b);
     instance->damped_a = a;
@@ -124,7 +124,7 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
         if (slot->last_use < oldest->last_use) oldest = slot;
     }
     TableSlot *slot = free_slot ? free_slot : oldest;
-    release(instance, slot->owned);
+    release(&instance->host, slot->owned);
     memset(slot, 0, sizeof(TableSlot));
     slot->in_use = true;
     slot->last_use = ++instance->table_clock;
@@ -141,14 +141,14 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
     const clock_t start = clock();
     double error = -1.0;
     for (int degree = TABLE_DEGREE; degree <= SPEED_TABLE_MAX_DEGREE; degree += 2) {
-        double *c = allocate(instance, (size_t)(degree + 1) * PHI_SIZE, sizeof(double));
+        double *c = allocate(&instance->host, (size_t)(degree + 1) * PHI_SIZE, sizeof(double));
         if (c == NULL) {
-            log_message(instance, fmi2Warning, "logStatusWarning",
+            log_message(&instance->host, fmi2Warning, "logStatusWarning",
                         "out of memory for a speed table: every step is a matrix exponential");
             break;
         }
         if (speed_table_fit(&instance->system, h, SPEED_MAX, degree, c, &instance->work) != 0) {
-            release(instance, c);
+            release(&instance->host, c);
             break;
         }
         slot->table.degree = degree;
@@ -156,19 +156,19 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
         error = speed_table_error(&instance->system, &slot->table, &instance->work);
         if (error >= 0.0 && error <= TABLE_TOLERANCE) {
             slot->owned = c;
-            log_message(instance, fmi2OK, "logAll",
+            log_message(&instance->host, fmi2OK, "logAll",
                         "speed table for h = %.17g s: degree %d, worst relative error %.1e "
                         "at %d check speeds, built in %.1f ms",
                         h, degree, error, degree + 2,
                         1e3 * (double)(clock() - start) / CLOCKS_PER_SEC);
             return &slot->table;
         }
-        release(instance, c);
+        release(&instance->host, c);
         slot->table.coefficients = NULL;
     }
     slot->table.coefficients = NULL;
     if (!instance->table_failed_logged) {
-        log_message(instance, fmi2Warning, "logStatusWarning",
+        log_message(&instance->host, fmi2Warning, "logStatusWarning",
                     "no speed table for h = %.17g s meets the relative accuracy %g (last "
                     "error %.1e): every step at a new speed is a matrix exponential",
                     h, TABLE_TOLERANCE, error);
@@ -241,7 +241,7 @@ static void warn_speed(ModelInstance *instance, const double *phi) {
     const double speed = fabs(v->omega);
     const bool over = speed > SPEED_MAX * (1.0 + SPEED_TOLERANCE);
     if (over && !v->over_speed)
-        log_message(instance, fmi2Warning, "logStatusWarning",
+        log_message(&instance->host, fmi2Warning, "logStatusWarning",
                     "omega = %g rad/s is above the model's speed range |omega| <= %g rad/s: "
                     "results are extrapolated", v->omega, SPEED_MAX);
     v->over_speed = over;
@@ -263,12 +263,12 @@ static void warn_speed(ModelInstance *instance, const double *phi) {
     }
     if (unstable && !v->unstable) {
         if (instance->threshold_known)
-            log_message(instance, fmi2Warning, "logStatusWarning",
+            log_message(&instance->host, fmi2Warning, "logStatusWarning",
                         "omega = %g rad/s: the model is unstable there (above its stability "
                         "threshold %g rad/s); its response grows without bound",
                         v->omega, STABILITY_THRESHOLD);
         else
-            log_message(instance, fmi2Warning, "logStatusWarning",
+            log_message(&instance->host, fmi2Warning, "logStatusWarning",
                         "omega = %g rad/s: the model is unstable there (with the damping "
                         "parameters set); its response grows without bound", v->omega);
     }
@@ -327,7 +327,7 @@ fmi2Status model_derivatives(ModelInstance *instance, fmi2Real *dx) {
         dx[i] = sum;
     }
     if (!all_finite(dx, N_STATES)) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "derivatives at t = %g s, omega = %g rad/s are not finite numbers: %s",
                     v->time, v->omega,
                     overflow_cause(instance, "the state or the inputs set are too large for "
@@ -360,7 +360,7 @@ fmi2Status model_get_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
         }
         *value = instance->dx[vr - VR_DERIVATIVES];
     } else {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2GetReal: unknown value reference %u", (unsigned)vr);
         return fmi2Error;
     }
@@ -370,20 +370,20 @@ fmi2Status model_get_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
 fmi2Status model_set_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Real value) {
     ModelValues *v = &instance->values;
     if (vr >= N_VARIABLES) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2SetReal: unknown value reference %u", (unsigned)vr);
         return fmi2Error;
     }
     const char *name = VARIABLE_NAMES[vr];
     if (!isfinite(value)) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "value refused, state unchanged: %s = %g is not a finite number", name,
                     value);
         return fmi2Error;
     }
     if (vr == VR_OMEGA) {
         if (fabs(value) > SPEED_LIMIT * (1.0 + SPEED_TOLERANCE)) {
-            log_message(instance, fmi2Error, "logStatusError",
+            log_message(&instance->host, fmi2Error, "logStatusError",
                         "value refused, state unchanged: omega = %.10g rad/s is outside the "
                         "admitted range |omega| <= %g rad/s (%g times the speed range "
                         "|omega| <= %g rad/s the model was reduced and checked for)",
@@ -396,7 +396,7 @@ fmi2Status model_set_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
         instance->outputs_valid = instance->derivatives_valid = false;
     } else if (vr == VR_DAMPING_MASS_COEFFICIENT || vr == VR_DAMPING_STIFFNESS_COEFFICIENT) {
         if (value < 0.0) {
-            log_message(instance, fmi2Error, "logStatusError",
+            log_message(&instance->host, fmi2Error, "logStatusError",
                         "value refused, state unchanged: damping parameters: %s = %g, "
                         "expected a finite non-negative number", name, value);
             return fmi2Error;
@@ -409,7 +409,7 @@ fmi2Status model_set_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
         v->x[vr - VR_STATES] = value;
         instance->outputs_valid = instance->derivatives_valid = false;
     } else {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2SetReal: %s (value reference %u) is calculated and cannot be set",
                     name, (unsigned)vr);
         return fmi2Error;
@@ -427,7 +427,7 @@ fmi2Status model_exit_initialization(ModelInstance *instance) {
 fmi2Status model_do_step(ModelInstance *instance, fmi2Real h) {
     ModelValues *v = &instance->values;
     if (!(h > 0.0 && isfinite(h))) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "communication step size %g s: expected a positive finite step", h);
         return fmi2Error;
     }
@@ -447,7 +447,7 @@ fmi2Status model_do_step(ModelInstance *instance, fmi2Real h) {
     if (!direct) {
         phi = step_matrix(instance, table, omega, h);
         if (phi == NULL) {
-            log_message(instance, fmi2Error, "logStatusError",
+            log_message(&instance->host, fmi2Error, "logStatusError",
                         "step refused, state unchanged: the matrix exponential at omega = %g "
                         "rad/s, h = %g s failed", omega, h);
             return fmi2Error;
@@ -463,7 +463,7 @@ fmi2Status model_do_step(ModelInstance *instance, fmi2Real h) {
     double y[N_OUTPUTS];
     outputs(instance, x, v->u, y);
     if (!all_finite(x, N_STATES) || !all_finite(y, N_OUTPUTS)) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "step refused, state unchanged: the step from t = %g s over h = %g s at "
                     "omega = %g rad/s gives a state or outputs that are not finite numbers: "
                     "%s", v->time, h, omega,

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..reduction.statespace import ReducedModel
-from ..reduction.stepping import SpeedTable
+from ...reduction.statespace import ReducedModel
+from ...reduction.stepping import SpeedTable
 
 #: Doubles per line of a generated array.
 _PER_LINE = 4

@@ -2,38 +2,14 @@
  *
  * The same for every wheelset model (after the Modelica Reference-FMUs' fmi2Functions.c):
  * the state machine of the standard, argument checks, messages through the host's
- * logger and memory through the host's callbacks, FMU state get/set/serialize.  What is
- * model-specific lives behind model.h.  No global or static mutable data.
+ * logger and memory through the host's callbacks (both through host.h, as the model
+ * reaches them too), FMU state get/set/serialize.  What is model-specific lives behind
+ * model.h.  No global or static mutable data.
  */
 #include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
 #include <string.h>
 
 #include "model.h"
-
-/* ------------------------------------------------------------------ host services */
-
-void log_message(ModelInstance *instance, fmi2Status status, const char *category,
-                 const char *format, ...) {
-    if (instance == NULL || instance->callbacks.logger == NULL) return;
-    if (status == fmi2OK && !instance->logging_on) return;
-    char message[1024];
-    va_list args;
-    va_start(args, format);
-    vsnprintf(message, sizeof message, format, args);
-    va_end(args);
-    instance->callbacks.logger(instance->callbacks.componentEnvironment,
-                               instance->instance_name, status, category, "%s", message);
-}
-
-void *allocate(ModelInstance *instance, size_t count, size_t size) {
-    return instance->callbacks.allocateMemory(count, size);
-}
-
-void release(ModelInstance *instance, void *pointer) {
-    if (pointer != NULL) instance->callbacks.freeMemory(pointer);
-}
 
 /* ------------------------------------------------------------------ state machine */
 
@@ -48,7 +24,7 @@ void release(ModelInstance *instance, void *pointer) {
 static bool allowed(ModelInstance *instance, const char *function, int states) {
     if (instance == NULL) return false;
     if (!(instance->state & states)) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "%s: not allowed in the instance's current state", function);
         return false;
     }
@@ -58,14 +34,14 @@ static bool allowed(ModelInstance *instance, const char *function, int states) {
 static bool not_null(ModelInstance *instance, const char *function, const void *pointer,
                      const char *argument) {
     if (pointer != NULL) return true;
-    log_message(instance, fmi2Error, "logStatusError", "%s: argument %s is NULL", function,
+    log_message(&instance->host, fmi2Error, "logStatusError", "%s: argument %s is NULL", function,
                 argument);
     return false;
 }
 
 static bool of_type(ModelInstance *instance, const char *function, fmi2Type type) {
     if (instance->type == type) return true;
-    log_message(instance, fmi2Error, "logStatusError", "%s: only for %s", function,
+    log_message(&instance->host, fmi2Error, "logStatusError", "%s: only for %s", function,
                 type == fmi2CoSimulation ? "Co-Simulation" : "Model Exchange");
     return false;
 }
@@ -85,7 +61,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
     CHECK("fmi2SetDebugLogging", ANY_STATE);
     if (nCategories > 0 && !not_null(instance, "fmi2SetDebugLogging", categories, "categories"))
         return fmi2Error;
-    instance->logging_on = loggingOn;
+    instance->host.logging_on = loggingOn;
     return fmi2OK;
 }
 
@@ -111,18 +87,18 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     ModelInstance *instance = functions->allocateMemory(1, sizeof(ModelInstance));
     if (instance == NULL) return NULL;
     memset(instance, 0, sizeof(ModelInstance));
-    instance->callbacks = *functions;
+    instance->host.callbacks = *functions;
     instance->type = fmuType;
-    instance->logging_on = loggingOn;
-    instance->instance_name = allocate(instance, strlen(name) + 1, 1);
-    if (instance->instance_name == NULL) {
+    instance->host.logging_on = loggingOn;
+    instance->host.instance_name = allocate(&instance->host, strlen(name) + 1, 1);
+    if (instance->host.instance_name == NULL) {
         functions->freeMemory(instance);
         return NULL;
     }
-    memcpy(instance->instance_name, name, strlen(name) + 1);
+    memcpy(instance->host.instance_name, name, strlen(name) + 1);
     if (model_initialize(instance) != fmi2OK) {
         model_free(instance);
-        release(instance, instance->instance_name);
+        release(&instance->host, instance->host.instance_name);
         functions->freeMemory(instance);
         return NULL;
     }
@@ -134,9 +110,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c) {
     ModelInstance *instance = (ModelInstance *)c;
     if (instance == NULL) return;
-    fmi2CallbackFreeMemory free_memory = instance->callbacks.freeMemory;
+    fmi2CallbackFreeMemory free_memory = instance->host.callbacks.freeMemory;
     model_free(instance);
-    release(instance, instance->instance_name);
+    release(&instance->host, instance->host.instance_name);
     free_memory(instance);
 }
 
@@ -212,7 +188,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 static fmi2Status no_variables(fmi2Component c, const char *function, size_t nvr) {
     CHECK(function, ANY_STATE);
     if (nvr == 0) return fmi2OK;
-    log_message(instance, fmi2Error, "logStatusError",
+    log_message(&instance->host, fmi2Error, "logStatusError",
                 "%s: the FMU has no variables of this type", function);
     return fmi2Error;
 }
@@ -265,9 +241,9 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     CHECK("fmi2GetFMUstate", ANY_STATE);
     if (!not_null(instance, "fmi2GetFMUstate", FMUstate, "FMUstate")) return fmi2Error;
     ModelValues *saved = *FMUstate;
-    if (saved == NULL) saved = allocate(instance, 1, sizeof(ModelValues));
+    if (saved == NULL) saved = allocate(&instance->host, 1, sizeof(ModelValues));
     if (saved == NULL) {
-        log_message(instance, fmi2Error, "logStatusError", "fmi2GetFMUstate: out of memory");
+        log_message(&instance->host, fmi2Error, "logStatusError", "fmi2GetFMUstate: out of memory");
         return fmi2Error;
     }
     *saved = instance->values;
@@ -286,7 +262,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     CHECK("fmi2FreeFMUstate", ANY_STATE);
     if (FMUstate == NULL) return fmi2OK;
-    release(instance, *FMUstate);
+    release(&instance->host, *FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
 }
@@ -310,7 +286,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
         !not_null(instance, "fmi2SerializeFMUstate", serializedState, "serializedState"))
         return fmi2Error;
     if (size < SERIALIZED_SIZE) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2SerializeFMUstate: buffer of %zu bytes, expected %zu", size,
                     (size_t)SERIALIZED_SIZE);
         return fmi2Error;
@@ -327,15 +303,15 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
         !not_null(instance, "fmi2DeSerializeFMUstate", FMUstate, "FMUstate"))
         return fmi2Error;
     if (size != SERIALIZED_SIZE || memcmp(serializedState, MODEL_GUID, sizeof(MODEL_GUID))) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2DeSerializeFMUstate: not a state of this FMU (%zu bytes, expected "
                     "%zu starting with its GUID)", size, (size_t)SERIALIZED_SIZE);
         return fmi2Error;
     }
     ModelValues *state = *FMUstate;
-    if (state == NULL) state = allocate(instance, 1, sizeof(ModelValues));
+    if (state == NULL) state = allocate(&instance->host, 1, sizeof(ModelValues));
     if (state == NULL) {
-        log_message(instance, fmi2Error, "logStatusError", "fmi2DeSerializeFMUstate: out of memory");
+        log_message(&instance->host, fmi2Error, "logStatusError", "fmi2DeSerializeFMUstate: out of memory");
         return fmi2Error;
     }
     memcpy(state, serializedState + sizeof(MODEL_GUID), sizeof(ModelValues));
@@ -354,7 +330,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     (void)dvKnown;
     (void)dvUnknown;
     CHECK("fmi2GetDirectionalDerivative", ANY_STATE);
-    log_message(instance, fmi2Error, "logStatusError",
+    log_message(&instance->host, fmi2Error, "logStatusError",
                 "fmi2GetDirectionalDerivative: not provided by this FMU");
     return fmi2Error;
 }
@@ -418,13 +394,13 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
         !not_null(instance, "fmi2SetContinuousStates", x, "x"))
         return fmi2Error;
     if (nx != N_STATES) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2SetContinuousStates: nx = %zu, expected %d", nx, N_STATES);
         return fmi2Error;
     }
     for (size_t i = 0; i < nx; i++) {
         if (!isfinite(x[i])) {
-            log_message(instance, fmi2Error, "logStatusError",
+            log_message(&instance->host, fmi2Error, "logStatusError",
                         "value refused, state unchanged: %s = %g is not a finite number",
                         VARIABLE_NAMES[VR_STATES + i], x[i]);
             return fmi2Error;
@@ -441,7 +417,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx
         !not_null(instance, "fmi2GetDerivatives", derivatives, "derivatives"))
         return fmi2Error;
     if (nx != N_STATES) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2GetDerivatives: nx = %zu, expected %d", nx, N_STATES);
         return fmi2Error;
     }
@@ -452,7 +428,7 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], s
     (void)eventIndicators;
     CHECK("fmi2GetEventIndicators", READABLE);
     if (ni != 0) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2GetEventIndicators: ni = %zu, the FMU has none", ni);
         return fmi2Error;
     }
@@ -463,7 +439,7 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     CHECK("fmi2GetContinuousStates", READABLE);
     if (!not_null(instance, "fmi2GetContinuousStates", x, "x")) return fmi2Error;
     if (nx != N_STATES) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2GetContinuousStates: nx = %zu, expected %d", nx, N_STATES);
         return fmi2Error;
     }
@@ -476,7 +452,7 @@ fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal
     if (!not_null(instance, "fmi2GetNominalsOfContinuousStates", x_nominal, "x_nominal"))
         return fmi2Error;
     if (nx != N_STATES) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2GetNominalsOfContinuousStates: nx = %zu, expected %d", nx, N_STATES);
         return fmi2Error;
     }
@@ -494,7 +470,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     (void)value;
     CHECK("fmi2SetRealInputDerivatives", ANY_STATE);
     if (nvr == 0) return fmi2OK;
-    log_message(instance, fmi2Error, "logStatusError",
+    log_message(&instance->host, fmi2Error, "logStatusError",
                 "fmi2SetRealInputDerivatives: inputs are held constant over a step "
                 "(canInterpolateInputs=false)");
     return fmi2Error;
@@ -508,7 +484,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     (void)value;
     CHECK("fmi2GetRealOutputDerivatives", ANY_STATE);
     if (nvr == 0) return fmi2OK;
-    log_message(instance, fmi2Error, "logStatusError",
+    log_message(&instance->host, fmi2Error, "logStatusError",
                 "fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder=0)");
     return fmi2Error;
 }
@@ -524,7 +500,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
     CHECK("fmi2CancelStep", StepComplete);
-    log_message(instance, fmi2Error, "logStatusError",
+    log_message(&instance->host, fmi2Error, "logStatusError",
                 "fmi2CancelStep: steps complete synchronously, there is none to cancel");
     return fmi2Error;
 }
@@ -541,7 +517,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     CHECK("fmi2GetRealStatus", StepComplete | Terminated);
     if (!not_null(instance, "fmi2GetRealStatus", value, "value")) return fmi2Error;
     if (s != fmi2LastSuccessfulTime) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2GetRealStatus: only fmi2LastSuccessfulTime is provided");
         return fmi2Error;
     }
@@ -553,7 +529,7 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
     (void)s;
     (void)value;
     CHECK("fmi2GetIntegerStatus", StepComplete | Terminated);
-    log_message(instance, fmi2Error, "logStatusError", "fmi2GetIntegerStatus: none provided");
+    log_message(&instance->host, fmi2Error, "logStatusError", "fmi2GetIntegerStatus: none provided");
     return fmi2Error;
 }
 
@@ -561,7 +537,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     CHECK("fmi2GetBooleanStatus", StepComplete | Terminated);
     if (!not_null(instance, "fmi2GetBooleanStatus", value, "value")) return fmi2Error;
     if (s != fmi2Terminated) {
-        log_message(instance, fmi2Error, "logStatusError",
+        log_message(&instance->host, fmi2Error, "logStatusError",
                     "fmi2GetBooleanStatus: only fmi2Terminated is provided");
         return fmi2Error;
     }
@@ -573,6 +549,6 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     (void)s;
     (void)value;
     CHECK("fmi2GetStringStatus", StepComplete | Terminated);
-    log_message(instance, fmi2Error, "logStatusError", "fmi2GetStringStatus: none provided");
+    log_message(&instance->host, fmi2Error, "logStatusError", "fmi2GetStringStatus: none provided");
     return fmi2Error;
 }

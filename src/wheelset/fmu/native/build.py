@@ -3,7 +3,7 @@ and macOS, with a model description for Co-Simulation and Model Exchange.
 
 Pipeline: :func:`checked_table` (the speed table at the default step, checked over a
 fine speed grid against the exact step; the build fails when it misses the tolerance)
--> :func:`~wheelset.native.header.model_header` -> :func:`compile_binaries` (the
+-> :func:`~wheelset.fmu.native.header.model_header` -> :func:`compile_binaries` (the
 ``ziglang`` package's ``zig cc``, one cross-compiler for every target, warnings are
 errors) -> :func:`model_description` -> zip, ``fmpy`` validation, atomic rename.
 
@@ -27,18 +27,21 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from ..fileio import atomic_path
-from ..fmu import (BASE_UNITS, FmuBuildError, FmuOptions, TableCheck, checked_table,
-                   default_experiment, default_step, identifiers, in_schema_order,
-                   omega_bounds, output_dependencies, speed_limit, variable_info)
-from ..reduction.statespace import ReducedModel
-from ..reduction.stepping import TABLE_TOLERANCE, Stepper
+from ... import __version__
+from ...exceptions import FmuBuildError
+from ...fileio import atomic_path
+from ...reduction.statespace import ReducedModel
+from ...reduction.stepping import TABLE_TOLERANCE, Stepper
+from ..description import (BASE_UNITS, check_model_description, default_experiment,
+                           in_schema_order, omega_bounds, output_dependencies,
+                           variable_info)
+from ..options import (FmuOptions, TableCheck, checked_table, default_step, identifiers,
+                       speed_limit)
 from .header import HeaderData, model_header, variables
 
 RUNTIME = Path(__file__).with_name("runtime")
-C_SOURCES = ("fmi2Functions.c", "model.c", "stepping.c", "expm.c")
-C_HEADERS = ("model.h", "stepping.h", "stepping_kernels.h", "expm.h")
+C_SOURCES = ("fmi2Functions.c", "host.c", "model.c", "stepping.c", "expm.c")
+C_HEADERS = ("host.h", "model.h", "stepping.h", "stepping_kernels.h", "expm.h")
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 GENERATED_HEADER = "model_data.h"
 DESCRIPTION = "Rotating railway wheelset: reduced finite-element model, exact ZOH steps"
@@ -401,7 +404,6 @@ def build_native_fmu(reduced: ReducedModel, target: str | Path, description: str
         When the speed table misses its tolerance, the compiler fails or warns, or
         ``fmpy.validation.validate_fmu`` reports any problem.
     """
-    from fmpy.validation import validate_fmu
 
     _, identifier = identifiers(reduced.metadata.get("model_name", ""))
     step = default_step(reduced, options.samples_per_period)
@@ -423,10 +425,7 @@ def build_native_fmu(reduced: ReducedModel, target: str | Path, description: str
                     z.write(path, f"sources/{path.name}")
                 for folder, path in binaries.items():
                     z.write(path, f"binaries/{folder}/{path.name}")
-            problems = validate_fmu(str(tmp_fmu))
-            if problems:
-                raise FmuBuildError(f"{target}: the model description does not validate:\n"
-                                    + "\n".join(f"  - {p}" for p in problems))
+            check_model_description(tmp_fmu, target)
             if "linux64" in binaries and sys.platform == "linux" and host_platform.machine() in (
                     "x86_64", "AMD64"):
                 binary = check_binary_steps(tmp_fmu, reduced, step, limit,
