@@ -41,7 +41,7 @@ RECOMMENDED_STEP = 1e-5
 
 def backends() -> list[str]:
     """Wheelset FMU backends this checkout can build."""
-    from wheelset import system
+    from wheelset.vehicle import system
 
     found = []
     for backend in system.BACKENDS:
@@ -54,7 +54,7 @@ def backends() -> list[str]:
 def build(desc, backend: str, out: Path, step: float) -> Path:
     """The package with the wheelset FMU of ``backend`` (native: Linux binary only), its
     default step (speed table) the run's step."""
-    from wheelset import system
+    from wheelset.vehicle import system
 
     wheelset = system.build_wheelset_fmu(desc.model, out / f"ru1sh_free_{backend}.fmu",
                                          backend, platforms=("linux64",), step=step)
@@ -64,7 +64,7 @@ def build(desc, backend: str, out: Path, step: float) -> Path:
 def child(job_file: str) -> int:
     """Run one package, or the wheelset FMU alone, in its own process and print the
     wall time as JSON."""
-    from wheelset import system
+    from wheelset.vehicle import system
 
     job = json.loads(Path(job_file).read_text())
     if job.get("alone"):
@@ -135,7 +135,7 @@ def main() -> int:
 
         run_then_exit(lambda: child(args.child))
 
-    from wheelset import system
+    from wheelset.vehicle import system
 
     desc = system.load_description(args.description)
     print(f"closed loop {desc.name}: omega = {desc.omega:g} rad/s, step {args.step:g} s, "

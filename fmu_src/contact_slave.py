@@ -1,7 +1,7 @@
 """The pythonfmu slave of the wheel-rail contact FMU (model identifier
 ``WheelRailContact``): one wheel on one rail.
 
-Thin: the rail irregularity and the contact law are :mod:`wheelset.track`, shipped in the
+Thin: the rail irregularity and the contact law are :mod:`wheelset.vehicle.track`, shipped in the
 FMU's resources (``track.py``) and imported by file path.
 
 Causality: inputs ``omega`` (spin speed of the wheelset, for the travel speed

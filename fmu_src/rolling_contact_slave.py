@@ -1,7 +1,7 @@
 """The pythonfmu slave of the rolling-contact FMU (model identifier ``RollingContact``):
 one wheel rolling on one rail, linear creep forces.
 
-Thin: the force law is :func:`wheelset.track.rolling_contact_force`, shipped in the FMU's
+Thin: the force law is :func:`wheelset.vehicle.track.rolling_contact_force`, shipped in the FMU's
 resources (``track.py``) and imported by file path.
 
 Causality: inputs ``omega`` (spin speed, travel speed ``V = -omega * rolling_radius``),

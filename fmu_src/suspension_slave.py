@@ -1,7 +1,7 @@
 """The pythonfmu slave of the primary-suspension FMU (model identifier
 ``PrimarySuspension``): one axle box on a bogie frame held fixed.
 
-Thin: the force law is :mod:`wheelset.track`, shipped in the FMU's resources
+Thin: the force law is :mod:`wheelset.vehicle.track`, shipped in the FMU's resources
 (``track.py``) and imported by file path.
 
 Causality: inputs the journal's displacement ``d_{x,y,z}`` and velocity ``v_{x,y,z}``

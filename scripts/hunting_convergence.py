@@ -19,7 +19,7 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from wheelset import hunting  # noqa: E402
+from wheelset.vehicle import hunting  # noqa: E402
 from wheelset.fe.model import Model, load_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -769,7 +769,7 @@ def _(r):
 
 
 def _description(sources: Sources):
-    from wheelset import system
+    from wheelset.vehicle import system
 
     return system.load_description(sources.system)
 
@@ -786,7 +786,7 @@ def _free_wheelset(desc, model=None):
 
 @group("system-stability", 7)
 def _system_stability(sources: Sources) -> SimpleNamespace:
-    from wheelset import coupled, coupling_study, cosim, track
+    from wheelset.vehicle import coupled, coupling_study, cosim, track
     from wheelset.fmu import reduce_for_fmu
     from wheelset.fe.model import parse_model
 
@@ -906,7 +906,7 @@ def _(r):
 def _system_accuracy(sources: Sources) -> SimpleNamespace:
     """What `wheelset system study` computes for its table (its default steps and
     time)."""
-    from wheelset import coupled, coupling_study
+    from wheelset.vehicle import coupled, coupling_study
 
     desc = _description(sources)
     wheelset = coupled.reduced_wheelset(_free_wheelset(desc), desc.omega)
@@ -950,7 +950,7 @@ def _(r):
 @group("hunting", 21)
 def _hunting(sources: Sources) -> SimpleNamespace:
     """What `wheelset hunting MODEL --conicity 0.05 0.2 0.4 --reduced 500` computes."""
-    from wheelset import hunting
+    from wheelset.vehicle import hunting
     from wheelset.fe.model import load_model
 
     model = load_model(sources.model)
@@ -969,7 +969,7 @@ def _hunting(sources: Sources) -> SimpleNamespace:
 
 @figure("hunting-table", "hunting", EXACT)
 def _(r):
-    from wheelset.hunting import klingel_wavelength
+    from wheelset.vehicle.hunting import klingel_wavelength
     from wheelset.hunting_cli import polar
 
     def speed(res):
@@ -1022,7 +1022,7 @@ def _(r):
 def _hunting_checks(sources: Sources) -> SimpleNamespace:
     """Klingel's limit and the rigid limit (the checks of tests/test_hunting.py), the
     geometry and the rigid wheelset's mass."""
-    from wheelset import hunting
+    from wheelset.vehicle import hunting
     from wheelset.fe.assembly import rigid_motions
     from wheelset.fe.campbell import ScanOptions
     from wheelset.fe.model import load_model
@@ -1116,7 +1116,7 @@ def _(r):
 def _convergence(sources: Sources, conicity: float, bands) -> SimpleNamespace:
     from hunting_convergence import MESHES, band_convergence, mesh_convergence
 
-    from wheelset import hunting
+    from wheelset.vehicle import hunting
     from wheelset.fe.model import load_model
 
     model = load_model(sources.model)

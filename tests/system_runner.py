@@ -4,7 +4,7 @@ file, the runner writes the result arrays and ends with ``os._exit``.
 Jobs: ``component`` (one component FMU alone in ``fmpy.simulate_fmu`` with constant
 inputs), ``libcosim`` and ``fmpy`` (the SSP package by each master).  A run's system is
 the description file with the job's overrides: ``omega``, ``step``, ``stop_time`` and,
-with ``"pulse": true``, the pulse test of :mod:`wheelset.coupling_study`.
+with ``"pulse": true``, the pulse test of :mod:`wheelset.vehicle.coupling_study`.
 """
 
 import dataclasses
@@ -16,7 +16,7 @@ import numpy as np
 
 
 def description(job):
-    from wheelset import coupling_study, system
+    from wheelset.vehicle import coupling_study, system
 
     desc = system.load_description(job["description"])
     desc = dataclasses.replace(desc, **{k: job[k] for k in ("omega", "step", "stop_time")
@@ -40,7 +40,7 @@ def component(job):
 
 
 def run(job, master):
-    from wheelset import system
+    from wheelset.vehicle import system
 
     desc = description(job)
     history = (system.run_libcosim if master == "libcosim" else system.run_fmpy)(

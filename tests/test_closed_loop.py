@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wheelset import coupled, coupling_study, system, track
-from wheelset.system import History
+from wheelset.vehicle import coupled, coupling_study, system, track
+from wheelset.vehicle.system import History
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = Path(__file__).with_name("system_runner.py")
@@ -329,7 +329,7 @@ def test_undamped_contact_springs_on_the_ground_model(default_model):
     """The ground FMU's model on vertical 1e9 N/m contact springs without dampers: held
     by the axle's material damping alone, stable at 5e-5 s, growing at 1e-4 s and
     clearly at 5e-4 s (the README's figures)."""
-    from wheelset import cosim
+    from wheelset.vehicle import cosim
     from wheelset.fmu import reduce_for_fmu
 
     reduced = reduce_for_fmu(default_model)

@@ -1,5 +1,5 @@
-"""The monolithic closed loop (wheelset.coupled), the rail and force laws
-(wheelset.track) and the co-simulation's implied discrete-time system (wheelset.cosim),
+"""The monolithic closed loop (wheelset.vehicle.coupled), the rail and force laws
+(wheelset.vehicle.track) and the co-simulation's implied discrete-time system (wheelset.vehicle.cosim),
 without FMUs."""
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import scipy.signal as signal
 
-from wheelset import coupled, cosim, track
+from wheelset.vehicle import coupled, cosim, track
 from wheelset.fe.assembly import assemble, damping_spec, system_at
 from wheelset.fe.eigen import match_eigenvalues
-from wheelset.coupling_study import delay_limit, single_mass_radius, single_mass_stable_step
+from wheelset.vehicle.coupling_study import delay_limit, single_mass_radius, single_mass_stable_step
 
 CONTACT = track.ContactParameters()
 SUSPENSION = track.SuspensionParameters()
@@ -150,7 +150,7 @@ def test_exact_response_matches_an_independent_integration(coarse):
     y = coupled.response(closed, t)
     _, u = coupled.states(closed, t)
     s = closed.system
-    # the same rail, sampled independently from wheelset.track
+    # the same rail, sampled independently from wheelset.vehicle.track
     rail = np.zeros_like(u)
     for j, params in enumerate(loop.contacts.values()):
         r, _ = track.contact_rail(params)

@@ -214,7 +214,7 @@ def test_fmpy_simulate_without_options_keeps_the_fmus_step(fmu, tmp_path):
 @pytest.mark.parametrize("kind", ["contact", "rolling_contact", "suspension"])
 def test_component_fmus_default_experiment_keeps_their_step(kind, tmp_path):
     """A component FMU built for a loop's step: fmpy with no options steps at it."""
-    from wheelset.components import build_component
+    from wheelset.vehicle.components import build_component
 
     step = 2e-4
     path = build_component(kind, tmp_path / f"{kind}.fmu", step=step)

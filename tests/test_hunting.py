@@ -17,7 +17,7 @@ import pytest
 from scipy.optimize import brentq
 
 from conftest import DEFAULT_MODEL_PATH
-from wheelset import hunting
+from wheelset.vehicle import hunting
 from wheelset.fe.campbell import ScanOptions
 from wheelset.cli import main
 from wheelset.exceptions import ModelError

@@ -1,6 +1,6 @@
 """The hunting system as a co-simulation (``systems/hunting.toml``: the free wheelset
 FMU, two rolling-contact FMUs, two primary suspensions; SSP run by libcosim) against
-the monolithic hunting model of :mod:`wheelset.hunting`, below and above the critical
+the monolithic hunting model of :mod:`wheelset.vehicle.hunting`, below and above the critical
 speed: the lateral response to a bogie-frame pulse decays below and grows above, at the
 rate of the monolithic hunting eigenvalue (identified by ERA from the journals' lateral
 displacement and the wheelset's yaw).
@@ -23,7 +23,7 @@ import pytest
 
 import scipy.sparse as sp
 
-from wheelset import hunting, system, track
+from wheelset.vehicle import hunting, system, track
 from wheelset.fe.elements import DOFS_PER_NODE, PSI, U, V
 from wheelset.fe.ports import contact_kinematics
 from wheelset.fmu.identify import EraOptions, era
@@ -102,7 +102,7 @@ def with_cosimulation_inputs(lin: hunting.HuntingSystem) -> hunting.HuntingSyste
 
 
 def monolithic_system(desc) -> hunting.HuntingSystem:
-    """``wheelset.hunting``'s system with the description's parameters."""
+    """``wheelset.vehicle.hunting``'s system with the description's parameters."""
     contact = desc.contacts["left_wheel"]
     s = desc.suspensions["left_bearing"]
     return hunting.build_system(desc.model, hunting.Contact(

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from wheelset.reduction import statespace
-from wheelset import system
+from wheelset.vehicle import system
 from wheelset.fileio import atomic_path, write_text
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,7 +51,7 @@ def npz(folder: Path) -> list[Path]:
 
 
 def fmu(folder: Path) -> list[Path]:
-    from wheelset.components import build_component
+    from wheelset.vehicle.components import build_component
 
     return [build_component("suspension", folder / "primary_suspension.fmu", step=1e-5)]
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from wheelset import system
+from wheelset.vehicle import system
 
 ROOT = Path(__file__).resolve().parents[1]
 DESCRIPTION = ROOT / "systems" / "closed_loop.toml"

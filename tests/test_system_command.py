@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from terminal import on_terminal, redirected
-from wheelset import system
+from wheelset.vehicle import system
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = str(ROOT / "models" / "ru1sh_wheelset.toml")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from . import hunting
+from .vehicle import hunting
 from .commandline import add_command, progress_of, stages_of
 from .fileio import write_text
 from .fe.model import load_model

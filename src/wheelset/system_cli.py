@@ -4,7 +4,7 @@ run it.
 ``wheelset system build DESCRIPTION [--backend native|pythonfmu]`` writes
 ``build/NAME.ssp`` (the free wheelset FMU of that backend, the contact and suspension
 FMUs, ``SystemStructure.ssd``) from the FMUs it builds in the package's own folder
-``build/NAME/`` (:func:`wheelset.system.fmu_folder`).  ``wheelset system run
+``build/NAME/`` (:func:`wheelset.vehicle.system.fmu_folder`).  ``wheelset system run
 DESCRIPTION`` builds it when missing or older than its inputs, runs it with libcosim (or
 fmpy's SSP simulation), writes the time histories (``build/NAME_MASTER.csv``), the
 monolithic reference on the same times (``build/NAME_reference.csv``) and a figure of
@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import system
+from .vehicle import system
 from .commandline import (add_command, error, missing_extra, positive_float, progress_of,
                           stages_of)
 from .progress import Stages
@@ -136,9 +136,9 @@ def run_run(args) -> int:
 def run_study(args) -> int:
     """Stability boundary by bisection (at 0, the file's speed and speed.max) and the
     difference co-simulation vs monolithic loop per step.  The co-simulation here is the
-    discrete-time system the master implies (:mod:`wheelset.cosim`), equal to a libcosim
+    discrete-time system the master implies (:mod:`wheelset.vehicle.cosim`), equal to a libcosim
     run to round-off (tests/test_closed_loop.py, plumbing): no FMU is run."""
-    from . import coupled, coupling_study
+    from .vehicle import coupled, coupling_study
     from .plots.closed_loop import convergence
 
     desc = system.load_description(args.description)

@@ -37,7 +37,7 @@ def _panel(ax, history, reference, names, scale, unit, title):
 def time_histories_figure(history, reference=None, title: str = "", motion=None):
     """The figure of :func:`time_histories`, not saved: contact forces, journal forces,
     and either the wheel contact points' displacements or, given ``motion``
-    (:func:`wheelset.system.wheelset_motion`, the rolling contact), the wheelset's
+    (:func:`wheelset.vehicle.system.wheelset_motion`, the rolling contact), the wheelset's
     lateral displacement [mm] and yaw [mrad], one panel each.  Returns the figure."""
     contact = [n for n in history.names if n.startswith("contact_") and ".F_" in n]
     journal = [n for n in history.names if n.startswith("suspension_") and ".F_" in n]

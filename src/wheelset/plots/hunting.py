@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..fileio import atomic_path  # noqa: E402
-from ..hunting import HuntingResult  # noqa: E402
+from ..vehicle.hunting import HuntingResult  # noqa: E402
 
 _STYLE = {"flexible": ("tab:blue", "o", "-"), "rigid": ("tab:orange", "s", "--"),
           "reduced": ("tab:green", "^", ":")}

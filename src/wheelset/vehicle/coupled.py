@@ -2,7 +2,7 @@
 springs and dampers attached, as one linear model.
 
 The same connection graph as the co-simulation (``systems/``), with no delay: the
-contact law and the suspension law of :mod:`wheelset.track` close a linear system with
+contact law and the suspension law of :mod:`wheelset.vehicle.track` close a linear system with
 the ports of the free wheelset,
 
     x' = A x + B F,     y = C x     (outputs d, v at the contact points and journals)
@@ -37,10 +37,10 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from . import track
-from .fe.assembly import Matrices, assemble, damping_spec, rigid_motions, system_at
-from .fe.elements import DOFS_PER_NODE, U, V, W
-from .fe.model import Model
-from .fe.ports import TRACK_AXES, contact_kinematics
+from ..fe.assembly import Matrices, assemble, damping_spec, rigid_motions, system_at
+from ..fe.elements import DOFS_PER_NODE, U, V, W
+from ..fe.model import Model
+from ..fe.ports import TRACK_AXES, contact_kinematics
 
 #: Rail channels of one contact, in :func:`close_loop`'s input order.
 RAIL_CHANNELS = ("r_y", "r_z", "r_rate_y", "r_rate_z")
@@ -201,9 +201,9 @@ class Loop:
     Attributes
     ----------
     contacts : dict
-        Wheel name -> :class:`wheelset.track.ContactParameters`.
+        Wheel name -> :class:`wheelset.vehicle.track.ContactParameters`.
     suspensions : dict
-        Bearing name -> :class:`wheelset.track.SuspensionParameters`.
+        Bearing name -> :class:`wheelset.vehicle.track.SuspensionParameters`.
     omega : float
         Spin speed [rad/s] (constant).
     """

@@ -4,7 +4,7 @@ suspension.
 
 Each is a pythonfmu FMU (slaves ``fmu_src/contact_slave.py``,
 ``fmu_src/rolling_contact_slave.py`` and ``fmu_src/suspension_slave.py``, thin)
-carrying :mod:`wheelset.track` in its resources.
+carrying :mod:`wheelset.vehicle.track` in its resources.
 :func:`build_component` packages one, finishes its model description (units, the
 outputs' direct dependencies on the inputs, the default experiment), checks it with
 fmpy's validation and renames it onto its target only then.
@@ -24,11 +24,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import track
-from .exceptions import FmuBuildError
-from .fileio import atomic_path
-from .fmu.description import (BASE_UNITS, check_model_description, default_experiment,
+from ..exceptions import FmuBuildError
+from ..fileio import atomic_path
+from ..fmu.description import (BASE_UNITS, check_model_description, default_experiment,
                               finish_tail)
-from .fmu.pythonfmu_backend import SLAVE_TEMPLATES, replace_member
+from ..fmu.pythonfmu_backend import SLAVE_TEMPLATES, replace_member
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ class Component:
     dependencies : dict
         Output -> the inputs it depends on directly.
     parameters : type
-        The :mod:`wheelset.track` dataclass whose fields are the FMU's parameters.
+        The :mod:`wheelset.vehicle.track` dataclass whose fields are the FMU's parameters.
     """
 
     slave: str
@@ -156,7 +156,7 @@ def build_component(kind: str, target: str | Path, step: float = 1e-5) -> Path:
     Raises
     ------
     FmuBuildError
-        When pythonfmu fails, the slave's parameters differ from :mod:`wheelset.track`'s,
+        When pythonfmu fails, the slave's parameters differ from :mod:`wheelset.vehicle.track`'s,
         or fmpy's validation reports any problem.
     """
     from pythonfmu import FmuBuilder
@@ -186,7 +186,7 @@ def build_component(kind: str, target: str | Path, step: float = 1e-5) -> Path:
 
 def check_parameters(xml: bytes, component: Component) -> None:
     """The slave's parameters and their start values must be the fields and defaults
-    of its :mod:`wheelset.track` dataclass (one definition of each default)."""
+    of its :mod:`wheelset.vehicle.track` dataclass (one definition of each default)."""
     root = ET.fromstring(xml)
     found = {}
     for sv in root.find("ModelVariables").findall("ScalarVariable"):

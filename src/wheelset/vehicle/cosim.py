@@ -38,7 +38,7 @@ import numpy as np
 
 from . import track
 from .coupled import LinearSystem, Loop, close_loop, excitation_channels
-from .reduction.stepping import zoh
+from ..reduction.stepping import zoh
 
 INITIAL_CHOICES = ("rail", "zero")
 
@@ -64,7 +64,7 @@ class Feedback:
 
 def feedback(wheelset: LinearSystem, loop: Loop) -> Feedback:
     """The feedback of ``loop`` around ``wheelset``, written out from the force laws of
-    :mod:`wheelset.track` (a second path beside :func:`wheelset.coupled.close_loop`)."""
+    :mod:`wheelset.vehicle.track` (a second path beside :func:`wheelset.vehicle.coupled.close_loop`)."""
     m, p = len(wheelset.input_names), len(wheelset.output_names)
     Ky = np.zeros((m, p))
     Kr = np.zeros((m, len(excitation_channels(loop))))
@@ -149,7 +149,7 @@ def largest_stable_step(wheelset: LinearSystem, fb: Feedback, stable: float,
 
 
 def excitation_samples(loop: Loop, h: float, steps: int) -> np.ndarray:
-    """The excitation channels (:func:`wheelset.coupled.excitation_channels`) as the
+    """The excitation channels (:func:`wheelset.vehicle.coupled.excitation_channels`) as the
     contact and suspension FMUs compute them after each step, shape ``(steps + 1, r)``:
     row ``k`` at ``t_k = k h``, the travel distance summed step by step as the contact
     FMU sums it."""

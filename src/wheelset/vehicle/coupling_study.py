@@ -3,7 +3,7 @@ communication step, closed-loop poles identified from a co-simulation, the large
 stable step and what sets it.
 
 - Convergence: the largest difference between a run and the monolithic response
-  (:func:`wheelset.coupled.response`) over the compared columns, each relative to its own
+  (:func:`wheelset.vehicle.coupled.response`) over the compared columns, each relative to its own
   peak (:func:`difference`); its order is the slope of ``log(error)`` over ``log(h)``
   (:func:`observed_order`).
 - Poles: a test excitation (Hann pulses of the rails, no profile, :func:`pulse_test`),
@@ -12,7 +12,7 @@ stable step and what sets it.
   (:func:`identify_poles`); which modes the pulse excites is predicted from the
   monolithic model's modal decomposition, not read off the identification.
 - Stable step: explicit coupling feeds the contact force back two communication steps
-  after the motion it answers (:mod:`wheelset.cosim`), so the stiff contact spring on the
+  after the motion it answers (:mod:`wheelset.vehicle.cosim`), so the stiff contact spring on the
   light wheel limits the step.  :func:`single_mass_stable_step` gives the limit of one
   mass ``m`` on a spring ``k`` and damper ``c`` coupled the same way; with ``m`` the
   contact point's apparent mass (:func:`apparent_mass`: ``1/(C_v B)``, the response of
@@ -28,10 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import coupled, cosim, track
-from .fe.eigen import match_eigenvalues
-from .fmu.validation import PoleMatch, ValidationOptions, match_poles
-from .fmu.identify import EraOptions, IdentifiedPoles, era
-from .reduction.stepping import zoh
+from ..fe.eigen import match_eigenvalues
+from ..fmu.validation import PoleMatch, ValidationOptions, match_poles
+from ..fmu.identify import EraOptions, IdentifiedPoles, era
+from ..reduction.stepping import zoh
 
 
 @dataclass(frozen=True)
@@ -225,9 +225,10 @@ def predicted_excitation(desc, names, t_start: float, fe: np.ndarray,
 
 def implied_history(wheelset: coupled.LinearSystem, desc, h: float | None = None,
                     initial: str = "rail"):
-    """The discrete-time system a fixed-step master implies (:func:`wheelset.cosim.simulate`)
-    as a :class:`wheelset.system.History` with a run's column names."""
-    from .system import History, contact_element, recorded_outputs, suspension_element
+    """The discrete-time system a fixed-step master implies (:func:`wheelset.vehicle.cosim.simulate`)
+    as a :class:`wheelset.vehicle.system.History` with a run's column names."""
+    from .system.description import contact_element, recorded_outputs, suspension_element
+    from .system.run import History
 
     h = desc.step if h is None else h
     steps = int(round(desc.stop_time / h))
@@ -281,8 +282,8 @@ class Convergence:
 def step_convergence(wheelset: coupled.LinearSystem, desc, steps, time: float) -> Convergence:
     """Run the discrete-time system a master implies (:func:`implied_history`) for
     ``time`` [s] at each of ``steps`` [s] and compare it with the monolithic loop on the
-    same samples (:func:`wheelset.system.monolithic_history`)."""
-    from .system import monolithic_history
+    same samples (:func:`wheelset.vehicle.system.monolithic_history`)."""
+    from .system.monolithic import monolithic_history
 
     errors = []
     for h in steps:
@@ -310,7 +311,7 @@ def apparent_mass(wheelset: coupled.LinearSystem, point: str, axis: str) -> floa
 def single_mass_radius(stiffness: float, damping: float, mass: float, h: float) -> float:
     """Spectral radius of one mass on a spring and damper to ground, coupled as the
     co-simulation couples the contact: force read two steps after the motion, held over
-    the step (:mod:`wheelset.cosim`)."""
+    the step (:mod:`wheelset.vehicle.cosim`)."""
     A = np.array([[0.0, 1.0], [0.0, 0.0]])
     B = np.array([[0.0], [1.0 / mass]])
     Ad, Bd = zoh(A, B, h)

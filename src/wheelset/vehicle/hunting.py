@@ -67,15 +67,15 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .fe.assembly import Matrices, SecondOrderSystem, assemble, damping_spec, rigid_motions, \
+from ..fe.assembly import Matrices, SecondOrderSystem, assemble, damping_spec, rigid_motions, \
     system_at
-from .fe.campbell import ScanOptions, least_damping, scan_stability
-from .fe.eigen import EigenOptions, ModeSet, modes, state_matrix, without_rigid_zeros
-from .fe.elements import DOFS_PER_NODE, PHI, PSI, U
-from .exceptions import ModelError
-from .fe.model import Model
-from .fe.ports import contact_kinematics
-from .progress import bar
+from ..fe.campbell import ScanOptions, least_damping, scan_stability
+from ..fe.eigen import EigenOptions, ModeSet, modes, state_matrix, without_rigid_zeros
+from ..fe.elements import DOFS_PER_NODE, PHI, PSI, U
+from ..exceptions import ModelError
+from ..fe.model import Model
+from ..fe.ports import contact_kinematics
+from ..progress import bar
 
 VARIANTS = ("flexible", "rigid", "reduced")
 
@@ -407,7 +407,7 @@ def reduced_basis(model: Model, fmax: float, corrections: bool = True) -> np.nda
     reduced model relieves the spin (the FMU's ``omega`` input), and the spin rate
     enters the longitudinal creepage.  ``corrections=False`` leaves out the static-
     correction and augmentation vectors (normal modes alone, to compare)."""
-    from .reduction import ReductionOptions, reduce_model
+    from ..reduction import ReductionOptions, reduce_model
 
     options = ReductionOptions(supports="free", fmax=fmax, static_correction=corrections,
                                augmentation=corrections)

@@ -1,0 +1,27 @@
+"""The closed-loop system: description file -> SSP package -> co-simulation run, beside
+its monolithic reference.
+
+One idea a module: :mod:`.description` (the description file and the loop's structure),
+:mod:`.ssp` (the FMUs and the SSP package), :mod:`.run` (the two masters, libcosim and
+fmpy, and the time histories), :mod:`.monolithic` (the finite-element reference on the
+same times).  Everything public is importable from ``wheelset.vehicle.system``.
+"""
+
+from .description import (CONTACT_MODELS, INTEGER_KEYS, WHEELSET, RollingGeometry,
+                          SystemDescription, SystemDescriptionError, connections,
+                          contact_element, load_description, parameter_bindings,
+                          parse_description, recorded_outputs, rolling_geometry,
+                          suspension_element)
+from .monolithic import monolithic_history
+from .run import (LATERAL, NANOSECONDS, YAW, History, extracted, run_fmpy, run_libcosim,
+                  wheelset_motion, write_csv)
+from .ssp import (BACKENDS, NS, SSD, build_ssp, build_wheelset_fmu, fmu_folder,
+                  reduced_model_of, ssd_xml)
+
+__all__ = ["BACKENDS", "CONTACT_MODELS", "History", "INTEGER_KEYS", "LATERAL",
+           "NANOSECONDS", "NS", "RollingGeometry", "SSD", "SystemDescription",
+           "SystemDescriptionError", "WHEELSET", "YAW", "build_ssp", "build_wheelset_fmu",
+           "connections", "contact_element", "extracted", "fmu_folder", "load_description",
+           "monolithic_history", "parameter_bindings", "parse_description",
+           "recorded_outputs", "reduced_model_of", "rolling_geometry", "run_fmpy",
+           "run_libcosim", "ssd_xml", "suspension_element", "wheelset_motion", "write_csv"]

@@ -1,0 +1,345 @@
+"""The closed-loop system's description file, and the loop's structure it implies.
+
+A description file (``systems/closed_loop.toml``) names the wheelset model, the spin
+speed, the communication step, and the contact and suspension parameters
+(:func:`load_description`; every problem is reported with its location).  From it follow
+the loop's elements, their connections, their parameter bindings and the outputs a run
+records (:func:`connections`, :func:`parameter_bindings`, :func:`recorded_outputs`).
+
+Causality (who computes what):
+
+- ``wheelset`` (free variant): in ``F_{wheel}_{x,y,z}``, ``F_{bearing}_{x,y,z}``;
+  out ``d_`` and ``v_`` of every contact point and journal.  ``omega`` is a parameter
+  binding (held).
+- ``contact_{wheel}``: in ``d_y, d_z, v_y, v_z`` of its wheel's contact point; out
+  ``F_y, F_z``, the force **on the wheel**.  With ``contact_model = "rolling"`` (the
+  rolling contact with linear creep forces, ``systems/hunting.toml``): in ``v_x, v_y,
+  d_z`` of its wheel's contact point, ``y`` = ``d_{bearing}_y`` of the journal on its
+  side (the lateral displacement of the axle centreline) and ``x_left``, ``x_right`` =
+  ``d_{bearing}_x`` of the two journals (the wheelset's yaw); out ``F_x, F_y, F_z``.
+- ``suspension_{bearing}``: in ``d_, v_`` of its journal; out ``F_{x,y,z}``, the force
+  **on the axle from the axle box**.
+
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ...exceptions import ModelError
+from ...fe.model import Model, load_model
+from ...fe.ports import TRACK_AXES
+from .. import coupled, track
+
+#: The wheelset FMU's element name in the system.
+WHEELSET = "wheelset"
+
+_TOP_KEYS = {"name", "model", "omega", "step", "stop_time", "contact_model", "contact",
+             "suspension"}
+_CONTACT_KEYS = {f.name for f in dataclasses.fields(track.ContactParameters)} - {
+    "rolling_radius"}
+#: The rolling contact's geometry, set from the model file.
+_ROLLING_GEOMETRY = ("rolling_radius", "semi_distance", "side", "journal_span")
+_ROLLING_KEYS = {f.name for f in dataclasses.fields(track.RollingContactParameters)} - set(
+    _ROLLING_GEOMETRY)
+#: ``contact_model`` -> (component kind, parameter entries of ``[contact]``).
+CONTACT_MODELS = {"spring": ("contact", _CONTACT_KEYS),
+                  "rolling": ("rolling_contact", _ROLLING_KEYS)}
+_SUSPENSION_KEYS = {f.name for f in dataclasses.fields(track.SuspensionParameters)}
+#: Contact parameters that are FMU ``Integer`` variables (the others are ``Real``).
+INTEGER_KEYS = {f.name for f in dataclasses.fields(track.ContactParameters)
+                 if f.type in (int, "int")}
+
+
+class SystemDescriptionError(ValueError):
+    """A system description file is invalid; ``problems`` lists every problem."""
+
+    def __init__(self, message: str, problems: tuple[str, ...] = ()):
+        super().__init__(message)
+        self.problems = problems
+
+
+@dataclass(frozen=True)
+class SystemDescription:
+    """A validated closed-loop description.
+
+    Attributes
+    ----------
+    name : str
+    source : str
+        The description file.
+    model : Model
+        The wheelset model.
+    omega : float
+        Spin speed [rad/s].
+    step : float
+        Communication step [s].
+    stop_time : float
+        [s]
+    contacts : dict
+        Wheel name -> :class:`wheelset.vehicle.track.ContactParameters` (or
+        :class:`wheelset.vehicle.track.RollingContactParameters` for ``contact_model``
+        ``"rolling"``).
+    suspensions : dict
+        Bearing name -> :class:`wheelset.vehicle.track.SuspensionParameters`.
+    contact_model : str
+        ``"spring"``: spring and damper on an irregular rail; ``"rolling"``: linear
+        creep forces.
+    """
+
+    name: str
+    source: str
+    model: Model = field(repr=False)
+    omega: float
+    step: float
+    stop_time: float
+    contacts: dict
+    suspensions: dict
+    contact_model: str = "spring"
+
+    @property
+    def loop(self) -> coupled.Loop:
+        """The same attachments for the monolithic reference (spring contacts; the
+        rolling contact's reference is :mod:`wheelset.vehicle.hunting`)."""
+        if self.contact_model != "spring":
+            raise ValueError(f"{self.source}: contact_model {self.contact_model!r}: the "
+                             "monolithic loop has spring contacts only; see "
+                             "wheelset.vehicle.hunting")
+        return coupled.Loop(dict(self.contacts), dict(self.suspensions), self.omega)
+
+
+def load_description(path: str | Path) -> SystemDescription:
+    """Read and validate a system description file (TOML).
+
+    Raises
+    ------
+    SystemDescriptionError
+        Naming the file and every problem found in it.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SystemDescriptionError(f"{path}: cannot read system description "
+                                     f"({exc.strerror})") from exc
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise SystemDescriptionError(f"{path}: not a valid TOML file: {exc}") from exc
+    return parse_description(data, source=str(path), base=path.parent)
+
+
+def parse_description(data: dict, *, source: str = "<memory>",
+                      base: Path = Path(".")) -> SystemDescription:
+    """Validate a description given as the dictionary its TOML file parses to; the
+    ``model`` path is relative to ``base``."""
+    problems: list[str] = []
+    for key in sorted(set(data) - _TOP_KEYS):
+        problems.append(f"{key}: unknown entry; expected one of {', '.join(sorted(_TOP_KEYS))}")
+    for key in ("name", "model", "omega", "step", "stop_time"):
+        if key not in data:
+            problems.append(f"{key}: missing")
+
+    def number(key, positive=False):
+        value = data.get(key, math.nan)
+        if key in data and (isinstance(value, bool) or not isinstance(value, (int, float))
+                            or not math.isfinite(value) or (positive and value <= 0)):
+            problems.append(f"{key}: expected a {'positive ' if positive else ''}finite "
+                            f"number, found {value!r}")
+            return math.nan
+        return float(value)
+
+    omega, step, stop = number("omega"), number("step", True), number("stop_time", True)
+    name = data.get("name", "")
+    if not isinstance(name, str) or not name.replace("_", "").isalnum():
+        problems.append(f"name: expected an identifier of letters, digits and _, found {name!r}")
+    model = None
+    if isinstance(data.get("model"), str):
+        try:
+            model = load_model(base / data["model"])
+        except ModelError as exc:  # its own problems, each with its location
+            problems.append(f"model: {exc}")
+    elif "model" in data:
+        problems.append(f"model: expected the path of a model file, found {data['model']!r}")
+    wheels = {d.name: d for d in model.disks if d.is_wheel} if model else {}
+    bearings = [b.name for b in model.bearings] if model else []
+    contact_model = data.get("contact_model", "spring")
+    if contact_model not in CONTACT_MODELS:
+        problems.append(f"contact_model: expected one of {', '.join(CONTACT_MODELS)}, "
+                        f"found {contact_model!r}")
+        contact_model = "spring"
+    geometry = {}
+    if contact_model == "rolling" and model is not None:
+        if len(wheels) != 2 or len(bearings) != 2:
+            problems.append(f"contact_model: the rolling contact needs two wheels and two "
+                            f"journals, the model has {len(wheels)} and {len(bearings)}")
+        else:
+            geometry = rolling_geometry(model)
+    contacts = _tables(data.get("contact", {}), "contact", list(wheels) if model else None,
+                       CONTACT_MODELS[contact_model][1], problems)
+    if contact_model == "rolling" and math.isfinite(omega) and not omega < 0:
+        problems.append(f"omega: the rolling contact needs forward travel, omega < 0 "
+                        f"(V = -omega*r0), found {omega!r}")
+    suspensions = _tables(data.get("suspension", {}), "suspension",
+                          bearings if model else None, _SUSPENSION_KEYS, problems)
+    if problems:
+        listing = "\n".join(f"  - {p}" for p in problems)
+        raise SystemDescriptionError(f"{source}: {len(problems)} problem(s) in the system "
+                                     f"description:\n{listing}", tuple(problems))
+    if contact_model == "rolling":
+        contact_params = {w: track.RollingContactParameters(**geometry[w].parameters,
+                                                            **values)
+                          for w, values in contacts.items()}
+    else:
+        contact_params = {w: track.ContactParameters(
+            rolling_radius=wheels[w].rolling_radius, **values) for w, values in contacts.items()}
+    suspension_params = {b: track.SuspensionParameters(**values)
+                         for b, values in suspensions.items()}
+    return SystemDescription(name=name, source=source, model=model, omega=omega, step=step,
+                             stop_time=stop, contacts=contact_params,
+                             suspensions=suspension_params, contact_model=contact_model)
+
+
+@dataclass(frozen=True)
+class RollingGeometry:
+    """Where one wheel of a two-wheel, two-journal wheelset rolls, from its model file.
+
+    Attributes
+    ----------
+    parameters : dict
+        The :class:`wheelset.vehicle.track.RollingContactParameters` geometry entries:
+        ``rolling_radius``, ``semi_distance`` (half the distance between the contact
+        points), ``side`` (+1 left, the wheel at the smaller axle ``x``; -1 right),
+        ``journal_span`` [m].
+    journal : str
+        The bearing on this wheel's side (its ``d_y`` is the wheel's ``y``).
+    left_journal, right_journal : str
+        The bearings at the smaller and the larger axle ``x`` (``x_left``, ``x_right``).
+    """
+
+    parameters: dict
+    journal: str
+    left_journal: str
+    right_journal: str
+
+
+def rolling_geometry(model: Model) -> dict[str, RollingGeometry]:
+    """Wheel name -> :class:`RollingGeometry` of a model with two wheels and two bearings
+    (the same geometry as :func:`wheelset.vehicle.hunting.wheel_geometry`)."""
+    wheels = sorted((d for d in model.disks if d.is_wheel),
+                    key=lambda d: d.position + d.contact_offset)
+    left_b, right_b = sorted(model.bearings, key=lambda b: b.position)
+    semi = 0.5 * ((wheels[1].position + wheels[1].contact_offset)
+                  - (wheels[0].position + wheels[0].contact_offset))
+    span = right_b.position - left_b.position
+    out = {}
+    for wheel, side, journal in zip(wheels, (1.0, -1.0), (left_b, right_b)):
+        out[wheel.name] = RollingGeometry(
+            parameters=dict(rolling_radius=wheel.rolling_radius, semi_distance=semi,
+                            side=side, journal_span=span),
+            journal=journal.name, left_journal=left_b.name, right_journal=right_b.name)
+    return out
+
+
+def _tables(table, where: str, names: list | None, keys: set, problems: list) -> dict:
+    """Shared entries of ``[where]`` merged with each ``[where.NAME]``: ``{name: {...}}``.
+
+    Each entry is checked once, where the file writes it (``where.key`` for a shared
+    one, ``where.NAME.key`` for an override), whatever the number of wheels or journals
+    it applies to.  ``names`` None: the model is unknown (its own problem), the tables'
+    names are not checked.
+    """
+    if not isinstance(table, dict):
+        problems.append(f"{where}: expected a table, found {table!r}")
+        return {}
+    kind = "wheel" if where == "contact" else "bearing"
+    shared = {key: value for key, value in table.items() if not isinstance(value, dict)}
+    _check_entries(shared, where, keys, problems)
+    for key, value in table.items():
+        if isinstance(value, dict):
+            if names is not None and key not in names:
+                problems.append(f"{where}.{key}: no such {kind} in the model; expected one "
+                                f"of {', '.join(names)}")
+            _check_entries(value, f"{where}.{key}", keys, problems)
+    own = {name: table.get(name) if isinstance(table.get(name), dict) else {}
+           for name in names or ()}
+    return {name: {**shared, **own[name]} for name in own}
+
+
+def _check_entries(entries: dict, where: str, keys: set, problems: list) -> None:
+    """Append a problem for each entry of ``[where]`` that is unknown or out of range."""
+    for key, value in entries.items():
+        path = f"{where}.{key}"
+        signed = key.startswith(("harmonic_", "pulse_"))  # amplitudes of either sign
+        if key not in keys:
+            problems.append(f"{path}: unknown entry; expected one of {', '.join(sorted(keys))}")
+        elif key in INTEGER_KEYS:
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                problems.append(f"{path}: expected a non-negative integer, found {value!r}")
+        elif (isinstance(value, bool) or not isinstance(value, (int, float))
+              or not math.isfinite(value) or (value < 0 and not signed)):
+            problems.append(f"{path}: expected a finite {'' if signed else 'non-negative '}"
+                            f"number, found {value!r}")
+
+
+# --------------------------------------------------------------------------- structure
+
+def contact_element(wheel: str) -> str:
+    return f"contact_{wheel}"
+
+
+def suspension_element(bearing: str) -> str:
+    return f"suspension_{bearing}"
+
+
+def connections(desc: SystemDescription) -> list[tuple[str, str, str, str]]:
+    """Every connection ``(start element, start connector, end element, end connector)``,
+    output to input."""
+    out = []
+    if desc.contact_model == "rolling":
+        geometry = rolling_geometry(desc.model)
+        for wheel in desc.contacts:
+            c, g = contact_element(wheel), geometry[wheel]
+            out += [(WHEELSET, f"v_{wheel}_x", c, "v_x"), (WHEELSET, f"v_{wheel}_y", c, "v_y"),
+                    (WHEELSET, f"d_{wheel}_z", c, "d_z"),
+                    (WHEELSET, f"d_{g.journal}_y", c, "y"),
+                    (WHEELSET, f"d_{g.left_journal}_x", c, "x_left"),
+                    (WHEELSET, f"d_{g.right_journal}_x", c, "x_right")]
+            out += [(c, f"F_{axis}", WHEELSET, f"F_{wheel}_{axis}") for axis in TRACK_AXES]
+    for wheel in desc.contacts if desc.contact_model == "spring" else ():
+        c = contact_element(wheel)
+        for axis in "yz":
+            out += [(WHEELSET, f"d_{wheel}_{axis}", c, f"d_{axis}"),
+                    (WHEELSET, f"v_{wheel}_{axis}", c, f"v_{axis}"),
+                    (c, f"F_{axis}", WHEELSET, f"F_{wheel}_{axis}")]
+    for bearing in desc.suspensions:
+        s = suspension_element(bearing)
+        for axis in TRACK_AXES:
+            out += [(WHEELSET, f"d_{bearing}_{axis}", s, f"d_{axis}"),
+                    (WHEELSET, f"v_{bearing}_{axis}", s, f"v_{axis}"),
+                    (s, f"F_{axis}", WHEELSET, f"F_{bearing}_{axis}")]
+    return out
+
+
+def parameter_bindings(desc: SystemDescription) -> dict[str, dict[str, float | int]]:
+    """Element -> {variable: value} set before initialization."""
+    bindings = {WHEELSET: {"omega": desc.omega}}
+    for wheel, params in desc.contacts.items():
+        bindings[contact_element(wheel)] = {"omega": desc.omega, **dataclasses.asdict(params)}
+    for bearing, params in desc.suspensions.items():
+        bindings[suspension_element(bearing)] = dataclasses.asdict(params)
+    return bindings
+
+
+def recorded_outputs(desc: SystemDescription) -> dict[str, list[str]]:
+    """Element -> the outputs recorded by a run: every connected output and the rails."""
+    out: dict[str, list[str]] = {}
+    for start, connector, _, _ in connections(desc):
+        out.setdefault(start, [])
+        if connector not in out[start]:
+            out[start].append(connector)
+    for wheel in desc.contacts if desc.contact_model == "spring" else ():
+        out[contact_element(wheel)] += ["r_y", "r_z"]
+    return out

@@ -1,0 +1,187 @@
+"""The closed loop's SSP 1.0 package: its FMUs and ``SystemStructure.ssd``.
+
+:func:`build_ssp` builds one wheel-rail contact FMU and one primary-suspension FMU type
+(:mod:`wheelset.vehicle.components`) and writes the package (``.ssp``:
+``SystemStructure.ssd`` and the FMUs under ``resources/``) with one component instance
+per wheel and per journal, their connections and their parameter bindings
+(:mod:`.description`); :func:`build_wheelset_fmu` builds the free wheelset FMU it
+carries.  The FMUs a package is built from live in its own folder (:func:`fmu_folder`,
+``build/closed_loop/`` for ``build/closed_loop.ssp``): a system's FMUs, built for its
+step, never replace those of another system or of ``build_fmu.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+from ...fe.model import Model
+from ...fileio import atomic_path
+from ...fmu import BACKENDS as fmu_backends
+from .description import (CONTACT_MODELS, INTEGER_KEYS, WHEELSET, SystemDescription,
+                          connections, contact_element, parameter_bindings,
+                          recorded_outputs, suspension_element)
+
+SSD = "SystemStructure.ssd"
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+
+
+def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
+    """``SystemStructure.ssd`` (SSP 1.0) of the closed loop; ``sources`` maps each
+    element to its FMU inside the package (``resources/...``)."""
+    for prefix, uri in NS.items():
+        ET.register_namespace(prefix, uri)
+
+    def q(prefix, tag):
+        return f"{{{NS[prefix]}}}{tag}"
+
+    root = ET.Element(q("ssd", "SystemStructureDescription"), version="1.0", name=desc.name)
+    system = ET.SubElement(root, q("ssd", "System"), name=desc.name)
+    elements = ET.SubElement(system, q("ssd", "Elements"))
+    links = connections(desc)
+    connectors: dict[str, dict[str, str]] = {}
+    for start, sc, end, ec in links:
+        connectors.setdefault(start, {})[sc] = "output"
+        connectors.setdefault(end, {})[ec] = "input"
+    for element, names in recorded_outputs(desc).items():
+        for n in names:
+            connectors.setdefault(element, {})[n] = "output"
+    bindings = parameter_bindings(desc)
+    for element in [WHEELSET] + [contact_element(w) for w in desc.contacts] + \
+            [suspension_element(b) for b in desc.suspensions]:
+        comp = ET.SubElement(elements, q("ssd", "Component"), name=element,
+                             source=sources[element], type="application/x-fmu-sharedlibrary")
+        conns = ET.SubElement(comp, q("ssd", "Connectors"))
+        for name, kind in connectors.get(element, {}).items():
+            c = ET.SubElement(conns, q("ssd", "Connector"), name=name, kind=kind)
+            ET.SubElement(c, q("ssc", "Real"))
+        pbs = ET.SubElement(comp, q("ssd", "ParameterBindings"))
+        values = ET.SubElement(ET.SubElement(pbs, q("ssd", "ParameterBinding")),
+                               q("ssd", "ParameterValues"))
+        pset = ET.SubElement(values, q("ssv", "ParameterSet"), version="1.0",
+                             name=f"{element}_parameters")
+        params = ET.SubElement(pset, q("ssv", "Parameters"))
+        for name, value in bindings[element].items():
+            p = ET.SubElement(params, q("ssv", "Parameter"), name=name)
+            if isinstance(value, int) and not isinstance(value, bool) and name in INTEGER_KEYS:
+                ET.SubElement(p, q("ssv", "Integer"), value=str(value))
+            else:
+                ET.SubElement(p, q("ssv", "Real"), value=repr(float(value)))
+    conn_el = ET.SubElement(system, q("ssd", "Connections"))
+    for start, sc, end, ec in links:
+        ET.SubElement(conn_el, q("ssd", "Connection"), startElement=start, startConnector=sc,
+                      endElement=end, endConnector=ec)
+    ET.SubElement(root, q("ssd", "DefaultExperiment"), startTime="0.0",
+                  stopTime=repr(desc.stop_time))
+    ET.indent(root, "  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def fmu_folder(package: str | Path) -> Path:
+    """The folder of the FMUs a package is built from: the package's path without its
+    suffix (``build/closed_loop.ssp`` -> ``build/closed_loop``).
+
+    Examples
+    --------
+    >>> fmu_folder("build/closed_loop.ssp").as_posix()
+    'build/closed_loop'
+    """
+    return Path(package).with_suffix("")
+
+
+def build_ssp(desc: SystemDescription, target: str | Path, wheelset_fmu: str | Path,
+              component_dir: str | Path | None = None) -> Path:
+    """Write the SSP package of ``desc`` at ``target`` (atomically).
+
+    Parameters
+    ----------
+    desc : SystemDescription
+    target : str or Path
+        The ``.ssp`` file.
+    wheelset_fmu : str or Path
+        The free wheelset FMU of ``desc.model``.
+    component_dir : str or Path, optional
+        Where the contact and suspension FMUs are built (default: the package's own
+        folder, :func:`fmu_folder`).
+    """
+    from ..components import build_component
+
+    target = Path(target)
+    component_dir = Path(component_dir) if component_dir else fmu_folder(target)
+    contact_kind = CONTACT_MODELS[desc.contact_model][0]
+    fmus = {"contact": component_dir / ("wheel_rail_contact.fmu" if contact_kind == "contact"
+                                        else "rolling_contact.fmu"),
+            "suspension": component_dir / "primary_suspension.fmu"}
+    for kind, path in fmus.items():
+        build_component(contact_kind if kind == "contact" else kind, path, step=desc.step)
+    wheelset_fmu = Path(wheelset_fmu)
+    sources = {WHEELSET: f"resources/{wheelset_fmu.name}"}
+    sources.update({contact_element(w): f"resources/{fmus['contact'].name}"
+                    for w in desc.contacts})
+    sources.update({suspension_element(b): f"resources/{fmus['suspension'].name}"
+                    for b in desc.suspensions})
+    with atomic_path(target) as tmp:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr(SSD, ssd_xml(desc, sources))
+            for path in {wheelset_fmu, *fmus.values()}:
+                z.write(path, f"resources/{path.name}")
+    return target
+
+
+#: Wheelset FMU backends (``build_fmu.py --backend``).
+BACKENDS = fmu_backends
+
+
+def build_wheelset_fmu(model: Model, target: str | Path, backend: str = "native",
+                       platforms: tuple[str, ...] | None = None,
+                       step: float | None = None) -> Path:
+    """The free wheelset FMU of ``model`` (``--supports free``) at ``target``.
+
+    Parameters
+    ----------
+    model : Model
+    target : str or Path
+    backend : str
+        ``"native"`` (generated C, no Python at run time) or ``"pythonfmu"``.
+    platforms : tuple of str, optional
+        Native platforms to compile (default: every one of
+        :class:`wheelset.fmu.native.NativeOptions`).
+    step : float, optional
+        The loop's communication step [s]: the FMU's default step, at which its speed
+        table is built and checked, when the default-step rule gives it back exactly
+        (1, 2 or 5 times a power of ten); otherwise the FMU keeps its own default.
+    """
+    from ...fmu import FmuOptions, build_fmu, default_step, reduce_for_fmu
+    from ...reduction import ReductionOptions
+
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: expected one of {', '.join(BACKENDS)}, found {backend!r}")
+    reduced = reduce_for_fmu(model, ReductionOptions(supports="free"))
+    options = FmuOptions()
+    if step is not None:
+        samples = options.samples_per_period * default_step(reduced) / step
+        if math.isclose(default_step(reduced, samples), step, rel_tol=1e-12):
+            options = dataclasses.replace(options, samples_per_period=samples)
+    if backend == "pythonfmu":
+        return build_fmu(reduced, target, options=options)
+    from ...fmu.native import NativeOptions, build_native_fmu
+
+    native = NativeOptions() if platforms is None else NativeOptions(platforms=platforms)
+    return build_native_fmu(reduced, target, options=options, native=native)[0]
+
+
+def reduced_model_of(fmu: str | Path):
+    """The reduced model a pythonfmu wheelset FMU steps, read from its resources."""
+    from ...fmu import MODEL_FILE
+    from ...reduction import statespace
+
+    with tempfile.TemporaryDirectory(prefix="wheelset_fmu_model_") as tmp:
+        with zipfile.ZipFile(fmu) as z:
+            z.extract(f"resources/{MODEL_FILE}", tmp)
+        return statespace.load(Path(tmp) / "resources" / MODEL_FILE)
