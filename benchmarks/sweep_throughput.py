@@ -38,8 +38,8 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np  # noqa: E402
 
 from wheelset.fe.model import parse_model  # noqa: E402
-from wheelset.sweep import RunOptions, cluster_client, load_study, run_sweep  # noqa: E402
-from wheelset.sweep.evaluate import evaluate  # noqa: E402
+from wheelset.studies import RunOptions, cluster_client, load_study, run_sweep  # noqa: E402
+from wheelset.studies.evaluate import evaluate  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 OVERHEAD_TARGET = 0.05
@@ -71,7 +71,7 @@ def _import_modules() -> None:
     import wheelset.fe.campbell  # noqa: F401
     import wheelset.reduction  # noqa: F401
     import wheelset.reduction.stepping  # noqa: F401
-    import wheelset.sweep.evaluate  # noqa: F401
+    import wheelset.studies.evaluate  # noqa: F401
 
 
 def main() -> int:

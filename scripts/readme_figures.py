@@ -970,7 +970,7 @@ def _hunting(sources: Sources) -> SimpleNamespace:
 @figure("hunting-table", "hunting", EXACT)
 def _(r):
     from wheelset.vehicle.hunting import klingel_wavelength
-    from wheelset.hunting_cli import polar
+    from wheelset.cli.hunting import polar
 
     def speed(res):
         return (f"stable to {res.speed_max:.1f}" if res.critical_speed is None
@@ -1220,9 +1220,9 @@ def _(r):
 @group("wear", 68)
 def _wear(sources: Sources) -> SimpleNamespace:
     """What `wheelset sweep studies/wear.toml` computes (in this process)."""
-    from wheelset.sweep.run import RunOptions, run_sweep
-    from wheelset.sweep.spec import load_study
-    from wheelset.sweep.summary import sensitivities
+    from wheelset.studies.run import RunOptions, run_sweep
+    from wheelset.studies.spec import load_study
+    from wheelset.studies.summary import sensitivities
 
     study = load_study(sources.study)
     with tempfile.TemporaryDirectory(prefix="readme_figures_") as tmp:
@@ -1284,7 +1284,7 @@ def _(r):
 @figure("wear-ring", "wear", EXACT)
 def _(r):
     """The tread ring at the wear limit: the study's own expressions there."""
-    from wheelset.sweep.spec import locate
+    from wheelset.studies.spec import locate
 
     worn = min(r.columns["rolling_radius"])
     variant = next(v for v in r.study.variants() if v.parameters["rolling_radius"] == worn)

@@ -67,7 +67,7 @@ def ssp(folder: Path) -> list[Path]:
 
 def sweep(folder: Path) -> list[Path]:
     """A one-variant study: its description, result chunk and merged results."""
-    from wheelset.sweep import RunOptions, parse_study, run_sweep
+    from wheelset.studies import RunOptions, parse_study, run_sweep
 
     data = tomllib.loads(MODEL.read_text())
     data["mesh"]["max_element_length"] = 0.25

@@ -193,7 +193,7 @@ def test_bad_requests_fail_clearly(data, options, message):
 def test_reduce_command_exit_status(tmp_path, capsys, extra, code, expected):
     import argparse
 
-    from wheelset.reduction_cli import add_reduce_command
+    from wheelset.cli.reduce import add_reduce_command
 
     text = MODEL_FILE.read_text().replace("max_element_length = 0.05",
                                           "max_element_length = 0.15")

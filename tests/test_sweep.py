@@ -20,10 +20,10 @@ from wheelset.fe.campbell import max_growth_rate
 from wheelset.cli import main
 from wheelset.fe.eigen import EigenOptions, modes, state_matrix
 from wheelset.fe.model import parse_model
-from wheelset.sweep import (ResultStore, RunOptions, StudyError, load_study, model_hash,
+from wheelset.studies import (ResultStore, RunOptions, StudyError, load_study, model_hash,
                             parse_study, run_sweep, run_variant, sensitivities)
-from wheelset.sweep.evaluate import assemble_data, pulse_response
-from wheelset.sweep.spec import locate, samples
+from wheelset.studies.evaluate import assemble_data, pulse_response
+from wheelset.studies.spec import locate, samples
 
 from full_reference import FullModel
 
@@ -399,7 +399,7 @@ def _same(a, b):
 
 def test_two_worker_cluster_equals_the_serial_run_exactly(coarse_data, serial_table,
                                                           tmp_path):
-    from wheelset.sweep import cluster_client
+    from wheelset.studies import cluster_client
 
     s = small_study(coarse_data)
     with cluster_client(workers=2) as client:
@@ -416,7 +416,7 @@ def test_two_worker_cluster_equals_the_serial_run_exactly(coarse_data, serial_ta
 
 def test_resume_after_a_killed_worker_computes_each_variant_once(coarse_data, serial_table,
                                                                  tmp_path):
-    from wheelset.sweep import cluster_client
+    from wheelset.studies import cluster_client
 
     s = small_study(coarse_data)
     killed = []

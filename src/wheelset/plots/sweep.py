@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 
 from ..fileio import atomic_path  # noqa: E402
-from ..sweep.summary import LOG_SPAN  # noqa: E402
+from ..studies.summary import LOG_SPAN  # noqa: E402
 
 #: Most quantities (rows) and parameters (columns) drawn in one overview.
 MAX_ROWS, MAX_COLUMNS = 8, 4

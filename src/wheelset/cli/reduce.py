@@ -3,7 +3,7 @@ model (``.npz``) and the report (markdown and plots under ``build/``).
 
 Exit status 0 when every target of the report is met, 1 when one is missed (each named
 on stderr), 2 for a request that cannot be met (bad model file, bad mode count; one
-message ``wheelset reduce: error: ...``, printed by :func:`wheelset.cli.run_command`).
+message ``wheelset reduce: error: ...``, printed by :func:`wheelset.cli.main.run_command`).
 """
 
 from __future__ import annotations
@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .reduction import statespace
-from .commandline import add_command, progress_of
-from .fileio import atomic_path, check_writable, write_text
-from .fe.model import load_model
-from .reduction import ErrorReport, ReductionOptions, ReportOptions, finish, reduce_model, \
+from ..reduction import statespace
+from ..commandline import add_command, progress_of
+from ..fileio import atomic_path, check_writable, write_text
+from ..fe.model import load_model
+from ..reduction import ErrorReport, ReductionOptions, ReportOptions, finish, reduce_model, \
     truncation_error
 
 
@@ -64,7 +64,7 @@ def run_reduce(args) -> int:
     folder = Path(args.report_dir)
     figures = []
     if not args.no_plots:
-        from .plots import reduction as plots
+        from ..plots import reduction as plots
         figures = plots.report_figures(report, reduced, folder / f"{name}_reduction")
     text = markdown(report, reduction, out, figures)
     md = write_text(folder / f"{name}_reduction.md", text)

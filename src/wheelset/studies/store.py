@@ -195,7 +195,7 @@ class ResultStore:
 
 
 def row(variant, record: dict, study: Study) -> dict:
-    """A result record of :func:`wheelset.sweep.evaluate.run_variant` as a table row."""
+    """A result record of :func:`wheelset.studies.evaluate.run_variant` as a table row."""
     out = {"variant": variant.index, "hash": variant.hash, **variant.parameters,
            **{k: record[k] for k in STATUS}}
     values = record["values"]

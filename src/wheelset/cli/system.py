@@ -19,14 +19,13 @@ FMUs ran in it).
 from __future__ import annotations
 
 import dataclasses
-import sys
 import time
 from pathlib import Path
 
-from .vehicle import system
-from .commandline import (add_command, error, missing_extra, positive_float, progress_of,
+from ..vehicle import system
+from ..commandline import (add_command, error, missing_extra, positive_float, progress_of,
                           stages_of)
-from .progress import Stages
+from ..progress import Stages
 
 MASTERS = ("libcosim", "fmpy")
 
@@ -91,7 +90,7 @@ def run_build(args) -> int:
 
 
 def run_run(args) -> int:
-    from .plots.closed_loop import time_histories
+    from ..plots.closed_loop import time_histories
 
     if args.master == "libcosim":  # before any work: the run would end in an ImportError
         refused = missing_extra(args.prog, "cosim", ["libcosimpy"])
@@ -138,8 +137,8 @@ def run_study(args) -> int:
     difference co-simulation vs monolithic loop per step.  The co-simulation here is the
     discrete-time system the master implies (:mod:`wheelset.vehicle.cosim`), equal to a libcosim
     run to round-off (tests/test_closed_loop.py, plumbing): no FMU is run."""
-    from .vehicle import coupled, coupling_study
-    from .plots.closed_loop import convergence
+    from ..vehicle import coupled, coupling_study
+    from ..plots.closed_loop import convergence
 
     desc = system.load_description(args.description)
     if desc.contact_model != "spring":
@@ -147,8 +146,8 @@ def run_study(args) -> int:
                                 "step study is of spring contacts; the rolling contact's "
                                 "reference is `wheelset hunting`")
     build = Path(args.build_dir)
-    from .fmu import reduce_for_fmu
-    from .reduction import ReductionOptions
+    from ..fmu import reduce_for_fmu
+    from ..reduction import ReductionOptions
 
     stage = stages_of(args)
     stage("reducing the model (free supports)")
@@ -183,14 +182,3 @@ def run_study(args) -> int:
                          build / f"{desc.name}_convergence.png")
     print(f"figure -> {figure}")
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``wheelset system ...`` (ends the process, :func:`wheelset.cli.main`)."""
-    from .cli import main as wheelset
-
-    return wheelset(["system", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    main()

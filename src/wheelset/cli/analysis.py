@@ -1,32 +1,20 @@
-"""The ``wheelset`` command line: thin, for people and for scripts (``--json``).
-
-Every subcommand loads a model file, calls the library and prints a table or JSON.
-Errors in the model file or the request print one clear message, ``wheelset COMMAND:
-error: ...``, and exit 2 (:mod:`wheelset.commandline`); progress goes to stderr when it
-is a terminal (``--quiet``: never).
-"""
+"""``wheelset mesh|modes|campbell|shapes|paper``: the finite-element model's mesh, its
+modes at one speed, its Campbell diagram with critical speeds and stability threshold,
+mode-shape plots, and the paper's tables."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .fe.assembly import DAMPING_CHOICES, FRAMES, assemble, damping_spec, system_at
-from .commandline import (add_command, finite_float, parse, positive_int, progress_of,
-                          reported, speed_count)
-from .fe.eigen import EigenOptions, ModeSet, modes
-from .fileio import check_writable
-from .fe.model import load_model
-from .hunting_cli import add_hunting_command
-from .reduction_cli import add_reduce_command
-from .sweep.cli import add_sweep_command
-from .system_cli import add_system_command
-from .threads import blas_threads
+from ..commandline import add_command, finite_float, positive_int, progress_of, speed_count
+from ..fe.assembly import DAMPING_CHOICES, FRAMES, assemble, damping_spec, system_at
+from ..fe.eigen import EigenOptions, ModeSet, modes
+from ..fe.model import load_model
+from ..fileio import check_writable
 
 DEFAULT_BUILD = Path("build")
 
@@ -63,7 +51,7 @@ def _print_modes(found: ModeSet) -> None:
 
 
 def cmd_mesh(args) -> int:
-    from .fe.assembly import build_mesh, shear_coefficient
+    from ..fe.assembly import build_mesh, shear_coefficient
 
     model = load_model(args.model)
     mesh = build_mesh(model)
@@ -117,9 +105,9 @@ def cmd_modes(args) -> int:
 
 
 def cmd_campbell(args) -> int:
-    from .fe.campbell import SweepOptions, critical_speeds, sweep, threshold_scan
-    from .plots.campbell import campbell_diagram
-    from .fileio import write_text
+    from ..fe.campbell import SweepOptions, critical_speeds, sweep, threshold_scan
+    from ..plots.campbell import campbell_diagram
+    from ..fileio import write_text
 
     model = load_model(args.model)
     out = Path(args.output) if args.output else DEFAULT_BUILD / f"{model.name}_campbell"
@@ -164,7 +152,7 @@ def cmd_campbell(args) -> int:
 
 
 def cmd_shapes(args) -> int:
-    from .plots.campbell import mode_shapes
+    from ..plots.campbell import mode_shapes
 
     model = load_model(args.model)
     _warn_above_speed_max("shapes", args.speed, model)
@@ -184,7 +172,7 @@ def cmd_shapes(args) -> int:
 
 
 def cmd_paper(args) -> int:
-    from .fe.paper import paper_tables
+    from ..fe.paper import paper_tables
 
     tables = paper_tables(load_model(args.model))
     if args.json:
@@ -194,13 +182,8 @@ def cmd_paper(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="wheelset", description="Finite-element model of a rotating railway wheelset: "
-        "mesh, modes, Campbell diagram, the paper's tables and the modal reduction.")
-    parser.add_argument("--version", action="version", version=f"wheelset {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def add_analysis_commands(sub) -> None:
+    """The subcommands of the finite-element analysis, on the subparsers ``sub``."""
     p = add_command(sub, "mesh", cmd_mesh,
                     help="nodes, elements, disks and bearings of a model")
     p.add_argument("model")
@@ -237,35 +220,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("model", nargs="?", default=str(_default_model()))
     p.add_argument("--json", action="store_true")
 
-    add_reduce_command(sub)
-    add_sweep_command(sub)
-    add_system_command(sub)
-    add_hunting_command(sub)
-    return parser
-
 
 def _default_model() -> Path:
     return Path("models") / "ru1sh_wheelset.toml"
-
-
-def run_command(args: argparse.Namespace) -> int:
-    """Run the command of ``args`` (:func:`wheelset.commandline.reported`): its exit
-    status, 2 with one message for a request that cannot be met."""
-    def work() -> int:
-        with blas_threads():  # small matrices: see wheelset.threads
-            return args.handler(args)
-
-    return reported(args.prog, work)
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = parse(build_parser(), argv)
-    if args.command == "system":  # runs pythonfmu FMUs: end through os._exit
-        from .fmu import run_then_exit
-
-        run_then_exit(lambda: run_command(args))
-    return run_command(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -17,10 +17,10 @@ import numpy as np
 
 from ..commandline import add_command, error, missing_extra, progress_of
 from ..fileio import write_text
-from .evaluate import speed_label
-from .run import RunOptions, cluster_client, run_sweep
-from .spec import load_study
-from .summary import markdown, sensitivities
+from ..studies.evaluate import speed_label
+from ..studies.run import RunOptions, cluster_client, run_sweep
+from ..studies.spec import load_study
+from ..studies.summary import markdown, sensitivities
 
 
 def add_sweep_command(subparsers) -> None:
@@ -119,7 +119,7 @@ def summary(study, outcome, folder: Path, plots: bool = True) -> str:
     md = write_text(folder / f"{study.name}_sensitivity.md",
                     f"# Sensitivities: {study.name}\n\n{study.description}\n\n"
                     "SRC: standardised regression coefficient; E: elasticity at the mean "
-                    "(see wheelset.sweep.summary).\n\n" + text)
+                    "(see wheelset.studies.summary).\n\n" + text)
     lines += ["", "sensitivities (linear fit over the successful variants):", text.rstrip(),
               f"sensitivity table: {md}"]
     if plots and ok.any():

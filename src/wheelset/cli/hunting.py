@@ -9,10 +9,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .vehicle import hunting
-from .commandline import add_command, progress_of, stages_of
-from .fileio import write_text
-from .fe.model import load_model
+from ..vehicle import hunting
+from ..commandline import add_command, progress_of, stages_of
+from ..fileio import write_text
+from ..fe.model import load_model
 
 _DEFAULT_CONTACT = hunting.Contact()
 _DEFAULT_SUSPENSION = hunting.Suspension()
@@ -79,7 +79,7 @@ def run_hunting(args) -> int:
         results.append(tuple(row))
     geo = system.geometry
 
-    from .plots.hunting import hunting_figure
+    from ..plots.hunting import hunting_figure
 
     out = Path(args.output) if args.output else Path("build") / f"{model.name}_hunting"
     png = hunting_figure(results, out.with_suffix(".png"),

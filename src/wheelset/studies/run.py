@@ -1,9 +1,9 @@
 """Running a study: serially in this process, or on a dask.distributed cluster.
 
 One task per variant.  Variants that differ only in entries the assembled matrices do
-not depend on (damping, speed range: :func:`wheelset.sweep.spec.structure_hash`) share
+not depend on (damping, speed range: :func:`wheelset.studies.spec.structure_hash`) share
 one assembly: a task of its own, whose result dask hands to each of them.  Results are
-stored as they arrive (:class:`wheelset.sweep.store.ResultStore`); a run over a folder
+stored as they arrive (:class:`wheelset.studies.store.ResultStore`); a run over a folder
 that holds some computes only the rest.
 
 What survives what:
@@ -96,7 +96,7 @@ def run_sweep(study: Study, folder: str | Path, client=None,
     ----------
     study : Study
     folder : str or Path
-        Output folder (see :mod:`wheelset.sweep.store`).
+        Output folder (see :mod:`wheelset.studies.store`).
     client : distributed.Client, optional
         Run on its cluster; in this process, one variant after another, without.
     options : RunOptions
