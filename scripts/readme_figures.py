@@ -312,11 +312,11 @@ ROUND_OFF = "round-off level: moves with the BLAS build"
 def _paper(sources: Sources) -> SimpleNamespace:
     import scipy.linalg as sla
 
-    from wheelset.assembly import DampingSpec, assemble, damping_spec, system_at
-    from wheelset.campbell import ScanOptions
-    from wheelset.eigen import EigenOptions, modes, state_matrix, without_rigid_zeros
-    from wheelset.model import load_model, parse_model
-    from wheelset.paper import paper_tables
+    from wheelset.fe.assembly import DampingSpec, assemble, damping_spec, system_at
+    from wheelset.fe.campbell import ScanOptions
+    from wheelset.fe.eigen import EigenOptions, modes, state_matrix, without_rigid_zeros
+    from wheelset.fe.model import load_model, parse_model
+    from wheelset.fe.paper import paper_tables
 
     model = load_model(sources.model)
     matrices = assemble(model)
@@ -416,10 +416,10 @@ def _(r):
 
 @group("campbell", 4)
 def _campbell(sources: Sources) -> SimpleNamespace:
-    from wheelset.assembly import assemble, damping_spec
-    from wheelset.campbell import SweepOptions, critical_speeds, sweep, threshold_scan
-    from wheelset.eigen import EigenOptions
-    from wheelset.model import load_model
+    from wheelset.fe.assembly import assemble, damping_spec
+    from wheelset.fe.campbell import SweepOptions, critical_speeds, sweep, threshold_scan
+    from wheelset.fe.eigen import EigenOptions
+    from wheelset.fe.model import load_model
 
     # What `wheelset campbell` computes: its default 101 speeds and 8 branches, the
     # scan by Arnoldi.
@@ -465,7 +465,7 @@ def _(r):
 
 def _report(sources: Sources, **options) -> SimpleNamespace:
     """What `wheelset reduce` computes: the reduction and its truncation-error report."""
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
     from wheelset.reduction import ReductionOptions, reduce_model, truncation_error
 
     model = load_model(sources.model)
@@ -560,8 +560,8 @@ def _(r):
 
 @group("free", 11)
 def _free(sources: Sources) -> SimpleNamespace:
-    from wheelset.assembly import assemble, damping_spec, system_at
-    from wheelset.eigen import modes
+    from wheelset.fe.assembly import assemble, damping_spec, system_at
+    from wheelset.fe.eigen import modes
 
     found = _report(sources, supports="free")
     free = assemble(found.model, supports="free")
@@ -620,11 +620,11 @@ def _fmu(sources: Sources) -> SimpleNamespace:
     binary that runs here; the other platforms' compile changes no number)."""
     import platform
 
-    from wheelset import stepping
+    from wheelset.reduction import stepping
     from wheelset.fmu import default_step, reduce_for_fmu
-    from wheelset.fmu_validation import validate
-    from wheelset.model import load_model
-    from wheelset.native.build import NativeOptions, build_native_fmu
+    from wheelset.fmu.validation import validate
+    from wheelset.fe.model import load_model
+    from wheelset.fmu.native.build import NativeOptions, build_native_fmu
 
     if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
         raise RuntimeError("the FMU figures need x86_64 Linux: the build steps its "
@@ -685,7 +685,7 @@ def _euler(sources: Sources) -> SimpleNamespace:
     """Forward Euler's step limit over the FMU's admitted speeds, as build_fmu.py prints
     it, for the default model and the variants the README compares."""
     from wheelset.fmu import euler_limit, reduce_for_fmu, speed_limit
-    from wheelset.model import load_model
+    from wheelset.fe.model import load_model
     from wheelset.reduction import ReductionOptions, reduce_model
 
     model = load_model(sources.model)
@@ -773,7 +773,7 @@ def _(r):
 
 
 def _description(sources: Sources):
-    from wheelset import system
+    from wheelset.vehicle import system
 
     return system.load_description(sources.system)
 
@@ -790,9 +790,9 @@ def _free_wheelset(desc, model=None):
 
 @group("system-stability", 7)
 def _system_stability(sources: Sources) -> SimpleNamespace:
-    from wheelset import coupled, coupling_study, cosim, track
+    from wheelset.vehicle import coupled, coupling_study, cosim, track
     from wheelset.fmu import reduce_for_fmu
-    from wheelset.model import parse_model
+    from wheelset.fe.model import parse_model
 
     desc = _description(sources)
     reduced = _free_wheelset(desc)
@@ -910,7 +910,7 @@ def _(r):
 def _system_accuracy(sources: Sources) -> SimpleNamespace:
     """What `wheelset system study` computes for its table (its default steps and
     time)."""
-    from wheelset import coupled, coupling_study
+    from wheelset.vehicle import coupled, coupling_study
 
     desc = _description(sources)
     wheelset = coupled.reduced_wheelset(_free_wheelset(desc), desc.omega)
@@ -954,8 +954,8 @@ def _(r):
 @group("hunting", 21)
 def _hunting(sources: Sources) -> SimpleNamespace:
     """What `wheelset hunting MODEL --conicity 0.05 0.2 0.4 --reduced 500` computes."""
-    from wheelset import hunting
-    from wheelset.model import load_model
+    from wheelset.vehicle import hunting
+    from wheelset.fe.model import load_model
 
     model = load_model(sources.model)
     basis = hunting.reduced_basis(model, 500.0)
@@ -973,8 +973,8 @@ def _hunting(sources: Sources) -> SimpleNamespace:
 
 @figure("hunting-table", "hunting", EXACT)
 def _(r):
-    from wheelset.hunting import klingel_wavelength
-    from wheelset.hunting_cli import polar
+    from wheelset.vehicle.hunting import klingel_wavelength
+    from wheelset.cli.hunting import polar
 
     def speed(res):
         return (f"stable to {res.speed_max:.1f}" if res.critical_speed is None
@@ -1026,10 +1026,10 @@ def _(r):
 def _hunting_checks(sources: Sources) -> SimpleNamespace:
     """Klingel's limit and the rigid limit (the checks of tests/test_hunting.py), the
     geometry and the rigid wheelset's mass."""
-    from wheelset import hunting
-    from wheelset.assembly import rigid_motions
-    from wheelset.campbell import ScanOptions
-    from wheelset.model import load_model
+    from wheelset.vehicle import hunting
+    from wheelset.fe.assembly import rigid_motions
+    from wheelset.fe.campbell import ScanOptions
+    from wheelset.fe.model import load_model
 
     model = load_model(sources.model)
     coarse = hunting.with_mesh(model, 0.2)  # mesh-converged to 1e-8 for hunting
@@ -1120,8 +1120,8 @@ def _(r):
 def _convergence(sources: Sources, conicity: float, bands) -> SimpleNamespace:
     from hunting_convergence import MESHES, band_convergence, mesh_convergence
 
-    from wheelset import hunting
-    from wheelset.model import load_model
+    from wheelset.vehicle import hunting
+    from wheelset.fe.model import load_model
 
     model = load_model(sources.model)
     contact = hunting.Contact(conicity=conicity)
@@ -1224,9 +1224,9 @@ def _(r):
 @group("wear", 68)
 def _wear(sources: Sources) -> SimpleNamespace:
     """What `wheelset sweep studies/wear.toml` computes (in this process)."""
-    from wheelset.sweep.run import RunOptions, run_sweep
-    from wheelset.sweep.spec import load_study
-    from wheelset.sweep.summary import sensitivities
+    from wheelset.studies.run import RunOptions, run_sweep
+    from wheelset.studies.spec import load_study
+    from wheelset.studies.summary import sensitivities
 
     study = load_study(sources.study)
     with tempfile.TemporaryDirectory(prefix="readme_figures_") as tmp:
@@ -1288,7 +1288,7 @@ def _(r):
 @figure("wear-ring", "wear", EXACT)
 def _(r):
     """The tread ring at the wear limit: the study's own expressions there."""
-    from wheelset.sweep.spec import locate
+    from wheelset.studies.spec import locate
 
     worn = min(r.columns["rolling_radius"])
     variant = next(v for v in r.study.variants() if v.parameters["rolling_radius"] == worn)

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wheelset import coupled, coupling_study, system, track
-from wheelset.system import History
+from wheelset.vehicle import coupled, coupling_study, system, track
+from wheelset.vehicle.system import History
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = Path(__file__).with_name("system_runner.py")
@@ -309,7 +309,7 @@ def test_stable_step_hardly_depends_on_the_wheel_mass(package, stability, defaul
     import copy
 
     from wheelset.fmu import reduce_for_fmu
-    from wheelset.model import parse_model
+    from wheelset.fe.model import parse_model
     from wheelset.reduction import ReductionOptions
 
     desc = package["desc"]
@@ -329,7 +329,7 @@ def test_undamped_contact_springs_on_the_ground_model(default_model):
     """The ground FMU's model on vertical 1e9 N/m contact springs without dampers: held
     by the axle's material damping alone, stable at 5e-5 s, growing at 1e-4 s and
     clearly at 5e-4 s (the README's figures)."""
-    from wheelset import cosim
+    from wheelset.vehicle import cosim
     from wheelset.fmu import reduce_for_fmu
 
     reduced = reduce_for_fmu(default_model)
@@ -348,7 +348,7 @@ def test_undamped_contact_springs_on_the_ground_model(default_model):
 def test_reduced_loop_poles_are_the_finite_element_loop_poles(package):
     """The FMU's reduced model closed with the same springs has the finite-element
     loop's poles below 200 Hz to 1e-6 (truncation is not what the ERA check sees)."""
-    from wheelset.eigen import match_eigenvalues
+    from wheelset.fe.eigen import match_eigenvalues
 
     desc = package["desc"]
     for omega in (0.0, -700.0):

@@ -226,7 +226,8 @@ def test_the_manual_builds_with_warnings_as_errors(sphinx, tmp_path):
     # The API reference follows the package tree: a page for every module of it.
     modules = {p.relative_to(ROOT / "src").with_suffix("").as_posix().replace("/", ".")
                for p in (ROOT / "src" / "wheelset").rglob("*.py")}
-    modules = {m.removesuffix(".__init__") for m in modules}
+    # ``__main__`` modules are the ``python -m`` entry points, no API of their own.
+    modules = {m.removesuffix(".__init__") for m in modules if not m.endswith(".__main__")}
     pages = {p.stem for p in (html / "api").glob("wheelset*.html")}
     assert modules <= pages, sorted(modules - pages)
     # The README's command table reaches the manual through its markers.

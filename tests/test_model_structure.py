@@ -17,7 +17,7 @@ import pytest
 from fmu_helpers import built_fmu, reduced_for_fmu, run_scenario  # noqa: F401
 from native_helpers import native_build, native_dir, native_fmu  # noqa: F401
 
-from wheelset.components import COMPONENTS, build_component
+from wheelset.vehicle.components import COMPONENTS, build_component
 
 #: Every input away from zero (so that a product with it shows), the spin at a forward
 #: travel of about 100 m/s (the rolling contact needs a positive travel speed).

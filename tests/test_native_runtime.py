@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-import wheelset.native
-from wheelset.native.build import compiler
-from wheelset.stepping import SpeedTable
+import wheelset.fmu.native
+from wheelset.fmu.native.build import compiler
+from wheelset.reduction.stepping import SpeedTable
 
-RUNTIME = Path(wheelset.native.__file__).with_name("runtime")
+RUNTIME = Path(wheelset.fmu.native.__file__).with_name("runtime")
 P = ctypes.POINTER
 DOUBLES = P(ctypes.c_double)
 

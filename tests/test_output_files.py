@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wheelset import statespace, system
+from wheelset.reduction import statespace
+from wheelset.vehicle import system
 from wheelset.fileio import atomic_path, write_text
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,7 +39,7 @@ def md(folder: Path) -> list[Path]:
 
 def npz(folder: Path) -> list[Path]:
     """As ``wheelset reduce`` and build_fmu.py write the reduced model."""
-    from wheelset.model import parse_model
+    from wheelset.fe.model import parse_model
     from wheelset.reduction import ReductionOptions, reduce_model
 
     data = tomllib.loads(MODEL.read_text())
@@ -50,7 +51,7 @@ def npz(folder: Path) -> list[Path]:
 
 
 def fmu(folder: Path) -> list[Path]:
-    from wheelset.components import build_component
+    from wheelset.vehicle.components import build_component
 
     return [build_component("suspension", folder / "primary_suspension.fmu", step=1e-5)]
 
@@ -66,7 +67,7 @@ def ssp(folder: Path) -> list[Path]:
 
 def sweep(folder: Path) -> list[Path]:
     """A one-variant study: its description, result chunk and merged results."""
-    from wheelset.sweep import RunOptions, parse_study, run_sweep
+    from wheelset.studies import RunOptions, parse_study, run_sweep
 
     data = tomllib.loads(MODEL.read_text())
     data["mesh"]["max_element_length"] = 0.25

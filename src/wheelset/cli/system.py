@@ -1,0 +1,184 @@
+"""``wheelset system``: build the closed loop's SSP package from a description file, and
+run it.
+
+``wheelset system build DESCRIPTION [--backend native|pythonfmu]`` writes
+``build/NAME.ssp`` (the free wheelset FMU of that backend, the contact and suspension
+FMUs, ``SystemStructure.ssd``) from the FMUs it builds in the package's own folder
+``build/NAME/`` (:func:`~.fmu_folder`).  ``wheelset system run
+DESCRIPTION`` builds it when missing or older than its inputs, runs it with libcosim (or
+fmpy's SSP simulation), writes the time histories (``build/NAME_MASTER.csv``), the
+monolithic reference on the same times (``build/NAME_reference.csv``) and a figure of
+the run (``build/NAME_MASTER.png``, :func:`wheelset.plots.closed_loop.time_histories`).
+
+Exit status 0 on success, 2 for a bad description or model file or a missing libcosimpy
+(the cosim extra; ``--master fmpy`` needs none), in one message ``wheelset system ACTION:
+error: ...``.  The process ends through :func:`~.run_then_exit` (pythonfmu
+FMUs ran in it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+from ..vehicle import system
+from ..commandline import (add_command, error, missing_extra, positive_float, progress_of,
+                          stages_of)
+from ..progress import Stages
+
+MASTERS = ("libcosim", "fmpy")
+
+
+def add_system_command(subparsers) -> None:
+    """Register ``system`` on an ``argparse`` sub-parser collection."""
+    p = subparsers.add_parser("system", help="the closed loop: wheelset, wheel-rail "
+                                             "contacts, primary suspension (SSP)")
+    sub = p.add_subparsers(dest="action", required=True)
+    default = str(Path("systems") / "closed_loop.toml")
+    b = add_command(sub, "build", run_build, help="build the SSP package")
+    b.add_argument("description", nargs="?", default=default)
+    b.add_argument("--backend", choices=system.BACKENDS, default="native",
+                   help="wheelset FMU backend (default native, as build_fmu.py)")
+    b.add_argument("-o", "--output", help="the .ssp (default build/NAME.ssp; its FMUs in "
+                                          "build/NAME/)")
+    r = add_command(sub, "run", run_run, help="build if needed, run, write CSV and plots")
+    r.add_argument("description", nargs="?", default=default)
+    r.add_argument("--master", choices=MASTERS, default="libcosim",
+                   help="libcosim (the cosim extra, default) or fmpy")
+    r.add_argument("--step", type=positive_float,
+                   help="communication step [s] (default: the file's)")
+    r.add_argument("--stop-time", type=positive_float, help="[s] (default: the file's)")
+    r.add_argument("--no-reference", action="store_true",
+                   help="skip the monolithic reference")
+    r.add_argument("--build-dir", default="build")
+    r.add_argument("--backend", choices=system.BACKENDS, default="native",
+                   help="wheelset FMU backend when the package is built (default native)")
+    st = add_command(sub, "study", run_study, help="largest stable step and convergence "
+                                                   "with the step against the monolithic loop")
+    st.add_argument("description", nargs="?", default=default)
+    st.add_argument("--steps", type=positive_float, nargs="+",
+                    default=[4e-5, 2e-5, 1e-5, 5e-6, 2.5e-6], help="steps [s]")
+    st.add_argument("--time", type=positive_float, default=0.02, help="simulated time [s]")
+    st.add_argument("--build-dir", default="build")
+
+
+def _package(desc: system.SystemDescription, target: Path, backend: str,
+             stage: Stages) -> Path:
+    """Build the free wheelset FMU and the components in the package's folder, then the
+    package."""
+    folder = system.fmu_folder(target)
+    stage(f"building the free wheelset FMU ({backend} backend) in {folder}")
+    fmu = system.build_wheelset_fmu(desc.model, folder / f"{desc.model.name}_free.fmu",
+                                    backend, step=desc.step)
+    stage("building the contact and suspension FMUs and the package")
+    return system.build_ssp(desc, target, fmu, folder)
+
+
+def _stale(target: Path, desc: system.SystemDescription) -> bool:
+    if not target.exists():
+        return True
+    sources = [Path(desc.source), Path(desc.model.source)]
+    return any(p.exists() and p.stat().st_mtime > target.stat().st_mtime for p in sources)
+
+
+def run_build(args) -> int:
+    desc = system.load_description(args.description)
+    target = Path(args.output or Path("build") / f"{desc.name}.ssp")
+    print(_package(desc, target, args.backend, stages_of(args)))
+    return 0
+
+
+def run_run(args) -> int:
+    from ..plots.closed_loop import time_histories
+
+    if args.master == "libcosim":  # before any work: the run would end in an ImportError
+        refused = missing_extra(args.prog, "cosim", ["libcosimpy"])
+        if refused is not None:
+            return refused
+    desc = system.load_description(args.description)
+    desc = dataclasses.replace(desc, step=args.step or desc.step,
+                               stop_time=args.stop_time or desc.stop_time)
+    stage = stages_of(args)
+    build = Path(args.build_dir)
+    ssp = build / f"{desc.name}.ssp"
+    if _stale(ssp, desc):
+        _package(desc, ssp, args.backend, stage)
+    start = time.perf_counter()
+    if args.master == "libcosim":
+        history = system.run_libcosim(ssp, desc, progress=progress_of(args))
+    else:
+        stage(f"running with fmpy ({round(desc.stop_time / desc.step)} steps)")
+        history = system.run_fmpy(ssp, desc)
+    wall = time.perf_counter() - start
+    csv = system.write_csv(history, build / f"{desc.name}_{args.master}.csv")
+    print(f"{args.master}: {len(history.time)} steps of {desc.step:g} s in {wall:.1f} s "
+          f"-> {csv}")
+    reference = None
+    if desc.contact_model != "spring":
+        print("no monolithic time history for the rolling contact (its reference is "
+              "the eigenvalues of `wheelset hunting`)")
+    elif not args.no_reference:
+        stage("computing the monolithic reference")
+        reference = system.monolithic_history(desc, history.time)
+        print(f"monolithic reference -> "
+              f"{system.write_csv(reference, build / f'{desc.name}_reference.csv')}")
+    figure = time_histories(history, reference, build / f"{desc.name}_{args.master}.png",
+                            title=f"{desc.name}: omega = {desc.omega:g} rad/s, step "
+                                  f"{desc.step:g} s ({args.master})",
+                            motion=system.wheelset_motion(desc, history)
+                            if desc.contact_model == "rolling" else None)
+    print(f"figure -> {figure}")
+    return 0
+
+
+def run_study(args) -> int:
+    """Stability boundary by bisection (at 0, the file's speed and speed.max) and the
+    difference co-simulation vs monolithic loop per step.  The co-simulation here is the
+    discrete-time system the master implies (:mod:`wheelset.vehicle.cosim`), equal to a libcosim
+    run to round-off (tests/test_closed_loop.py, plumbing): no FMU is run."""
+    from ..vehicle import coupled, coupling_study
+    from ..plots.closed_loop import convergence
+
+    desc = system.load_description(args.description)
+    if desc.contact_model != "spring":
+        return error(args.prog, f"{desc.source}: contact_model {desc.contact_model!r}: the "
+                                "step study is of spring contacts; the rolling contact's "
+                                "reference is `wheelset hunting`")
+    build = Path(args.build_dir)
+    from ..fmu import reduce_for_fmu
+    from ..reduction import ReductionOptions
+
+    stage = stages_of(args)
+    stage("reducing the model (free supports)")
+    reduced = reduce_for_fmu(desc.model, ReductionOptions(supports="free"))
+    print(f"{desc.name}: largest stable communication step (bisection of the step "
+          "matrix's spectral radius)")
+    for omega in sorted({0.0, desc.omega, -desc.model.speed_max}, key=abs):
+        stage(f"bisection of the step at omega = {omega:g} rad/s")
+        study = coupling_study.stability_study(coupled.reduced_wheelset(reduced, omega),
+                                               dataclasses.replace(desc.loop, omega=omega))
+        point, axis = study.limiting
+        print(f"  omega = {omega:7.1f} rad/s: {study.bisection.step:.4g} s (unstable at "
+              f"{study.bisection.unstable_step:.4g} s), critical mode "
+              f"{study.critical_frequency:.1f} Hz; delay limit 2c/(3k) of the {axis} "
+              f"contact {study.predictions[(point, axis)]:.3g} s, its apparent mass "
+              f"{study.masses[(point, axis)]:.0f} kg")
+    stage("co-simulations and monolithic loops at " + ", ".join(f"{h:g}" for h in args.steps)
+          + " s")
+    found = coupling_study.step_convergence(coupled.reduced_wheelset(reduced, desc.omega),
+                                            desc, args.steps, args.time)
+    groups = coupling_study.COLUMN_GROUPS
+    print(f"\ndifference co-simulation vs monolithic finite-element loop, {args.time:g} s "
+          f"at omega = {desc.omega:g} rad/s (largest over time, relative to each "
+          "column's peak):")
+    print("| step [s] | " + " | ".join(groups) + " |")
+    print("|---:|" + "---:|" * len(groups))
+    for h, errors in zip(found.steps, found.errors):
+        print(f"| {h:g} | " + " | ".join(f"{errors[g]:.2e}" for g in groups) + " |")
+    print(f"observed order {found.order:.3f}")
+    worst = [max(errors.values()) for errors in found.errors]
+    figure = convergence(args.steps, worst, found.order,
+                         build / f"{desc.name}_convergence.png")
+    print(f"figure -> {figure}")
+    return 0
