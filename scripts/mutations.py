@@ -169,7 +169,7 @@ MUTATIONS = (
              "table = self.table(h) if abs(speed) <= self.speed_max else None",
              "table = self.table(h) if speed <= self.speed_max else None",
              "a speed table extrapolated below -speed.max", ("tests/test_speed_tables.py",)),
-    Mutation("expression-log10", "src/wheelset/studies/spec.py",
+    Mutation("expression-log10", "src/wheelset/studies/expressions.py",
              '"log": math.log}', '"log": math.log10}',
              "log in a linked-parameter expression as log10",
              ("tests/test_sweep.py::test_every_expression_function_means_what_numpy_means",)),

@@ -1288,7 +1288,7 @@ def _(r):
 @figure("wear-ring", "wear", EXACT)
 def _(r):
     """The tread ring at the wear limit: the study's own expressions there."""
-    from wheelset.studies.spec import locate
+    from wheelset.studies.keypaths import locate
 
     worn = min(r.columns["rolling_radius"])
     variant = next(v for v in r.study.variants() if v.parameters["rolling_radius"] == worn)

@@ -23,8 +23,10 @@ from wheelset.fe.model import parse_model
 from wheelset.studies import (ResultStore, RunOptions, StudyError, load_study, model_hash,
                             parse_study, run_sweep, run_variant, sensitivities)
 from wheelset.studies.evaluate import assemble_data, pulse_response
-from wheelset.studies.spec import _FUNCTIONS as EXPRESSION_FUNCTIONS
-from wheelset.studies.spec import Expression, locate, samples
+from wheelset.studies.expressions import _FUNCTIONS as EXPRESSION_FUNCTIONS
+from wheelset.studies.expressions import Expression
+from wheelset.studies.keypaths import locate
+from wheelset.studies.study import samples
 
 from full_reference import FullModel
 

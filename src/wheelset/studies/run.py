@@ -1,7 +1,7 @@
 """Running a study: serially in this process, or on a dask.distributed cluster.
 
 One task per variant.  Variants that differ only in entries the assembled matrices do
-not depend on (damping, speed range: :func:`wheelset.studies.spec.structure_hash`) share
+not depend on (damping, speed range: :func:`~.structure_hash`) share
 one assembly: a task of its own, whose result dask hands to each of them.  Results are
 stored as they arrive (:class:`wheelset.studies.store.ResultStore`); a run over a folder
 that holds some computes only the rest.
@@ -27,7 +27,7 @@ from typing import Callable
 
 from ..progress import bar
 from .evaluate import assemble_data, run_variant
-from .spec import Study
+from .study import Study
 from .store import ResultStore, row
 
 

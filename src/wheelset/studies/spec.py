@@ -1,14 +1,14 @@
 """Study file (TOML) -> validated, immutable :class:`~.Study`: the base model, the
 parameters and how they are sampled, and the quantities to compute.
 
-A study file names model-file entries by their key path::
+A study file names model-file entries by their key path (:mod:`.keypaths`)::
 
     material.youngs_modulus            a table entry
     sections[6].outer_diameter         an entry of an array of tables, by index
     disks.left_wheel.mass              ... or, for disks and bearings, by name
 
 A parameter either sets one key path (``path = ...``) or, under a ``name``, several
-together through expressions (``[parameters.set]``), for example a wear law that moves
+together through expressions (``[parameters.set]``, :mod:`.expressions`), for example a wear law that moves
 both wheels' rolling radius, mass and inertia with the radius.  Its values are a list
 (``values``), a grid (``grid = {start, stop, num, spacing}``) or a distribution
 (``distribution = {kind, ...}``).  Listed and gridded parameters form the full-factorial
@@ -16,41 +16,32 @@ product; distributed ones are sampled together (``[sampling]``: Latin hypercube 
 random, with a seed), and each sample is combined with every grid point.
 
 Validation collects every problem with its key path in the study file
-(``parameters[1].grid.num``), like the model file's, and raises one :class:`StudyError`.
+(``parameters[1].grid.num``), like the model file's, and raises one :class:`~.StudyError`.
 """
 
 from __future__ import annotations
 
-import ast
 import copy
-import hashlib
-import itertools
-import json
 import math
-import operator
 import re
 import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..exceptions import ModelError
-from ..fe.model import _ARRAY_KEYS, _TABLE_KEYS, parse_model
+from ..fe.model import parse_model
 from .evaluate import BRANCH_KINDS, Pulse, Quantities
+from .expressions import RESERVED_NAMES, Expression
+from .keypaths import locate
+from .study import Parameter, Study, StudyError
 
 SAMPLING_METHODS = ("lhs", "random")
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"),
                  "loguniform": ("low", "high")}
 GRID_SPACINGS = ("linear", "log")
-#: Arrays of tables whose entries a key path may name by their ``name``.
-NAMED_ARRAYS = ("disks", "bearings")
-#: Model-file tables that do not change the assembled matrices (see
-#: :func:`structure_hash`).
-MATRIX_FREE_TABLES = ("name", "description", "damping", "speed")
 
-_SEGMENT = re.compile(r"^([a-z_][a-z0-9_]*)(?:\[(\d+)\])?$")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _TOP_KEYS = {"model", "description", "sampling", "parameters", "quantities"}
 _PARAMETER_KEYS = {"path", "name", "set", "values", "grid", "distribution", "unit"}
@@ -58,256 +49,6 @@ _QUANTITY_KEYS = {"speeds", "branches", "campbell_speeds", "modes", "critical_sp
                   "stability_threshold", "threshold_grid", "solver", "pulse"}
 _PULSE_KEYS = {"input", "amplitude", "duration", "speed", "step", "time", "outputs"}
 SOLVERS = ("arnoldi", "dense", "auto")
-
-
-class StudyError(ValueError):
-    """A study file is invalid.  ``problems`` holds every problem, each with its key path."""
-
-    def __init__(self, message: str, problems: tuple[str, ...] = ()):
-        super().__init__(message)
-        self.problems = problems
-
-
-# --------------------------------------------------------------------------- key paths
-
-def parse_key_path(path: str) -> tuple[tuple[str, int | None], ...]:
-    """``"sections[6].outer_diameter"`` -> ``(("sections", 6), ("outer_diameter", None))``.
-
-    Raises
-    ------
-    ValueError
-        For a path that is not dot-separated identifiers with optional ``[index]``.
-
-    Examples
-    --------
-    >>> parse_key_path("disks.left_wheel.mass")
-    (('disks', None), ('left_wheel', None), ('mass', None))
-    """
-    if not isinstance(path, str) or not path:
-        raise ValueError(f"expected a key path like 'disks.left_wheel.mass', found {path!r}")
-    out = []
-    for segment in path.split("."):
-        match = _SEGMENT.match(segment)
-        if not match:
-            raise ValueError(f"{segment!r} in {path!r}: expected a key or key[index]")
-        out.append((match[1], None if match[2] is None else int(match[2])))
-    return tuple(out)
-
-
-def locate(data: dict, path: str) -> tuple[dict, str]:
-    """The table of a model-file dictionary holding ``path``'s last key, and that key.
-
-    The key need not be present (an optional entry the base model leaves out), but it
-    must be one the model file knows.
-
-    Raises
-    ------
-    ValueError
-        Saying what part of the path does not resolve and what would.
-    """
-    segments = parse_key_path(path)
-    (head, index), rest = segments[0], segments[1:]
-    if head in _TABLE_KEYS:
-        if index is not None or len(rest) != 1 or rest[0][1] is not None:
-            raise ValueError(f"{path!r}: expected {head}.KEY")
-        required, optional = _TABLE_KEYS[head]
-        return _entry(data.setdefault(head, {}), rest[0][0], required | optional, head, path)
-    if head in _ARRAY_KEYS:
-        items = data.get(head, [])
-        required, optional = _ARRAY_KEYS[head]
-        if index is not None:
-            if len(rest) != 1 or rest[0][1] is not None:
-                raise ValueError(f"{path!r}: expected {head}[INDEX].KEY")
-            if index >= len(items):
-                raise ValueError(f"{path!r}: the model has {len(items)} {head} "
-                                 f"(indices 0..{len(items) - 1})")
-            return _entry(items[index], rest[0][0], required | optional, head, path)
-        if head not in NAMED_ARRAYS or len(rest) != 2 or any(i is not None for _, i in rest):
-            how = f"{head}.NAME.KEY or " if head in NAMED_ARRAYS else ""
-            raise ValueError(f"{path!r}: expected {how}{head}[INDEX].KEY")
-        names = [item.get("name") for item in items]
-        if rest[0][0] not in names:
-            raise ValueError(f"{path!r}: no {head[:-1]} named {rest[0][0]!r}; the model has "
-                             + (", ".join(map(str, names)) or "none"))
-        return _entry(items[names.index(rest[0][0])], rest[1][0], required | optional, head,
-                      path)
-    if head in ("name", "description"):
-        raise ValueError(f"{path!r}: the model's name and description are not parameters")
-    raise ValueError(f"{path!r}: {head!r} is not a model-file table; expected one of "
-                     + ", ".join(sorted(set(_TABLE_KEYS) | set(_ARRAY_KEYS))))
-
-
-def _entry(table: dict, key: str, known: set[str], head: str, path: str) -> tuple[dict, str]:
-    if key not in known:
-        raise ValueError(f"{path!r}: {head} have no key {key!r}; expected one of "
-                         + ", ".join(sorted(known)))
-    if key == "name":
-        raise ValueError(f"{path!r}: names identify entries and ports; not a parameter")
-    return table, key
-
-
-# --------------------------------------------------------------------------- expressions
-
-_OPERATORS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
-              ast.Div: operator.truediv, ast.Pow: operator.pow, ast.USub: operator.neg,
-              ast.UAdd: operator.pos}
-_FUNCTIONS = {"sqrt": math.sqrt, "exp": math.exp, "log": math.log}
-_CONSTANTS = {"pi": math.pi}
-
-
-@dataclass(frozen=True)
-class Expression:
-    """An arithmetic expression of a linked parameter: numbers, ``+ - * / **``,
-    ``sqrt``, ``exp``, ``log``, ``pi``, the parameter's name and ``base`` (the base
-    model's value at the key path being set).
-
-    Examples
-    --------
-    >>> Expression.parse("base * (r / 0.5)**2", {"r", "base"}).evaluate({"r": 0.25, "base": 8.0})
-    2.0
-    """
-
-    text: str
-    tree: ast.Expression
-
-    @classmethod
-    def parse(cls, text: Any, names: set[str]) -> "Expression":
-        """Parse and check ``text``; ``names`` are the variables it may use."""
-        if isinstance(text, bool) or not isinstance(text, (str, int, float)):
-            raise ValueError(f"expected an expression (string) or a number, found {text!r}")
-        source = repr(float(text)) if not isinstance(text, str) else text
-        try:
-            tree = ast.parse(source, mode="eval")
-        except SyntaxError as exc:
-            raise ValueError(f"{source!r} is not an expression: {exc.msg}") from None
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Name):
-                if node.id not in names | set(_CONSTANTS) | set(_FUNCTIONS):
-                    raise ValueError(f"{source!r}: unknown name {node.id!r}; expected "
-                                     + ", ".join(sorted(names | set(_CONSTANTS))))
-            elif isinstance(node, ast.Call):
-                if not (isinstance(node.func, ast.Name) and node.func.id in _FUNCTIONS
-                        and len(node.args) == 1 and not node.keywords):
-                    raise ValueError(f"{source!r}: only {', '.join(_FUNCTIONS)} of one "
-                                     "argument may be called")
-            elif isinstance(node, ast.Constant):
-                if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
-                    raise ValueError(f"{source!r}: only numbers may appear, found "
-                                     f"{node.value!r}")
-            elif not isinstance(node, (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Load,
-                                       *_OPERATORS)):
-                raise ValueError(f"{source!r}: {type(node).__name__} is not allowed; use "
-                                 "numbers, names, + - * / ** and parentheses")
-        return cls(text=source, tree=tree)
-
-    @property
-    def names(self) -> set[str]:
-        """The variables the expression uses."""
-        return {n.id for n in ast.walk(self.tree) if isinstance(n, ast.Name)} \
-            - set(_CONSTANTS) - set(_FUNCTIONS)
-
-    def evaluate(self, variables: dict[str, float]) -> float:
-        def value(node):
-            if isinstance(node, ast.Expression):
-                return value(node.body)
-            if isinstance(node, ast.Constant):
-                return float(node.value)
-            if isinstance(node, ast.Name):
-                return float(variables.get(node.id, _CONSTANTS.get(node.id, math.nan)))
-            if isinstance(node, ast.UnaryOp):
-                return _OPERATORS[type(node.op)](value(node.operand))
-            if isinstance(node, ast.Call):
-                return _FUNCTIONS[node.func.id](value(node.args[0]))
-            return _OPERATORS[type(node.op)](value(node.left), value(node.right))
-
-        return float(value(self.tree))
-
-
-# --------------------------------------------------------------------------- the study
-
-@dataclass(frozen=True)
-class Parameter:
-    """One parameter of a study.
-
-    Attributes
-    ----------
-    name : str
-        Column name of the results (the key path of a single-path parameter).
-    targets : tuple of (str, Expression)
-        Key paths set by the parameter and the expression of each.
-    values : tuple or None
-        Listed or gridded values (numbers, or strings for a string entry).
-    distribution : tuple or None
-        ``(kind, a, b)``: ``("uniform", low, high)``, ``("normal", mean, std)``,
-        ``("loguniform", low, high)``.
-    unit : str
-    """
-
-    name: str
-    targets: tuple[tuple[str, Expression | None], ...]
-    values: tuple | None = None
-    distribution: tuple[str, float, float] | None = None
-    unit: str = ""  #: for tables and figures
-
-    @property
-    def is_numeric(self) -> bool:
-        return self.values is None or all(isinstance(v, float) for v in self.values)
-
-
-@dataclass(frozen=True)
-class Variant:
-    """One wheelset of a study: its parameter values and its model-file data."""
-
-    index: int
-    parameters: dict  #: name -> value
-    data: dict  #: the model file's dictionary with the parameters applied
-    hash: str  #: :func:`model_hash` of ``data``
-    structure: str  #: :func:`structure_hash` of ``data``
-
-
-@dataclass(frozen=True)
-class Study:
-    """A validated study.  Build it with :func:`load_study` or :func:`parse_study`."""
-
-    name: str
-    description: str
-    source: str
-    base_data: dict
-    parameters: tuple[Parameter, ...]
-    quantities: Quantities
-    sampling: tuple[str, int, int] | None = None  #: (method, count, seed)
-
-    def variants(self) -> tuple[Variant, ...]:
-        """Every variant, in design order (listed values nested as written: the last
-        parameter varies fastest, each sample after the grid point it belongs to).
-        Parameter values that give identical model data are one variant."""
-        return design(self)
-
-
-def canonical(data: Any) -> Any:
-    """Model data with integers as floats (``2`` and ``2.0`` are the same model)."""
-    if isinstance(data, dict):
-        return {k: canonical(v) for k, v in data.items()}
-    if isinstance(data, list):
-        return [canonical(v) for v in data]
-    if isinstance(data, int) and not isinstance(data, bool):
-        return float(data)
-    return data
-
-
-def model_hash(data: dict) -> str:
-    """SHA-256 of a variant's model data in canonical JSON (sorted keys, floats in their
-    round-trip ``repr``): the variant's identity."""
-    text = json.dumps(canonical(data), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def structure_hash(data: dict) -> str:
-    """:func:`model_hash` of the entries that the assembled matrices depend on: all but
-    :data:`MATRIX_FREE_TABLES` (damping enters only at :func:`wheelset.fe.assembly.system_at`,
-    the speed range only the analyses).  Variants with equal structure hashes share one
-    assembly."""
-    return model_hash({k: v for k, v in data.items() if k not in MATRIX_FREE_TABLES})
 
 
 def load_study(path: str | Path) -> Study:
@@ -460,7 +201,7 @@ def _parameter(item: Any, where: str, p: _Problems, base: dict | None) -> Parame
             p.add(f"{where}.name", "a linked parameter needs a name of letters, digits and _ "
                                    f"(it appears in its expressions), found {name!r}")
             return None
-        if name in {"base"} | set(_CONSTANTS) | set(_FUNCTIONS):
+        if name in RESERVED_NAMES:
             p.add(f"{where}.name", f"{name!r} is a name of the expressions; choose another")
             return None
         if not isinstance(item["set"], dict) or not item["set"]:
@@ -673,75 +414,3 @@ def _pulse(raw: Any, where: str, p: _Problems, model) -> Pulse | None:
     chosen = tuple(map(str, chosen))
     return Pulse(input=name if isinstance(name, str) else "", outputs=chosen,
                  output_units=tuple(units.get(c, "") for c in chosen), **values)
-
-
-# --------------------------------------------------------------------------- the design
-
-def samples(method: str, count: int, seed: int, distributions) -> np.ndarray:
-    """``(count, len(distributions))`` samples: Latin hypercube (``scipy.stats.qmc``) or
-    plain random (``numpy.random.default_rng``) in the unit cube, mapped through each
-    distribution's inverse CDF."""
-    from scipy.stats import norm, qmc
-
-    d = len(distributions)
-    if method == "lhs":
-        # ``seed`` is the keyword of every scipy the project admits (1.15 added ``rng``
-        # as its new name); given a Generator, both use it as it is.
-        unit = qmc.LatinHypercube(d=d, seed=np.random.default_rng(seed)).random(count)
-    else:
-        unit = np.random.default_rng(seed).random((count, d))
-    out = np.empty_like(unit)
-    for j, (kind, a, b) in enumerate(distributions):
-        u = unit[:, j]
-        if kind == "uniform":
-            out[:, j] = a + u * (b - a)
-        elif kind == "loguniform":
-            out[:, j] = np.exp(np.log(a) + u * (np.log(b) - np.log(a)))
-        else:
-            out[:, j] = norm.ppf(u, loc=a, scale=b)
-    return out
-
-
-def apply(base: dict, parameter: Parameter, value) -> None:
-    """Set ``parameter``'s key paths in ``base`` (in place) for one value.
-
-    An expression that cannot be evaluated there (``log`` of a negative number, an
-    overflow) sets nan, which the variant's model validation then reports.
-    """
-    for path, expression in parameter.targets:
-        table, key = locate(base, path)
-        if expression is None:
-            table[key] = value
-        else:
-            try:
-                table[key] = expression.evaluate({parameter.name: value,
-                                                  "base": table.get(key, math.nan)})
-            except (ArithmeticError, ValueError):  # log(-1), overflow: an invalid variant
-                table[key] = math.nan
-
-
-def design(study: Study) -> tuple[Variant, ...]:
-    """The variants of :meth:`Study.variants`."""
-    listed = [x for x in study.parameters if x.values is not None]
-    drawn = [x for x in study.parameters if x.distribution is not None]
-    if drawn:
-        method, count, seed = study.sampling
-        sampled = samples(method, count, seed, [x.distribution for x in drawn])
-    else:
-        sampled = np.zeros((1, 0))
-    out, seen = [], set()
-    for combination in itertools.product(*(x.values for x in listed)):
-        for row in sampled:
-            values = dict(zip((x.name for x in listed), combination))
-            values.update({x.name: float(v) for x, v in zip(drawn, row)})
-            data = copy.deepcopy(study.base_data)
-            for parameter in study.parameters:  # in file order: later ones see earlier
-                apply(data, parameter, values[parameter.name])
-            h = model_hash(data)
-            if h in seen:
-                continue
-            seen.add(h)
-            ordered = {x.name: values[x.name] for x in study.parameters}
-            out.append(Variant(index=len(out), parameters=ordered, data=data, hash=h,
-                               structure=structure_hash(data)))
-    return tuple(out)

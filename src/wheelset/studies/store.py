@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..fileio import atomic_path
-from .spec import Study, StudyError
+from .study import Study, StudyError
 
 FORMAT_VERSION = "wheelset-sweep/1"
 FORMATS = ("parquet", "csv")
