@@ -9,6 +9,7 @@ import os
 import re
 import subprocess
 import sys
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -79,8 +80,6 @@ def fmpy_command(fmu: Path, csv: Path, *options: str,
     teardown = _TEARDOWN_TRACE.search(done.stderr)
     if (done.returncode in _ABORTS and teardown
             and description.generationTool.startswith("PythonFMU")):
-        import warnings
-
         warnings.warn(f"fmpy simulate aborted at interpreter shutdown (exit "
                       f"{done.returncode}: {teardown[0]}) after writing its complete result")
     else:

@@ -75,6 +75,7 @@ class Slave:
         self.md = read_model_description(fmu)
         self.dir = unzipped or extract(fmu)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
@@ -283,9 +284,9 @@ def simulate_each(job):
 
 def feedthrough(job):
     """Finite differences of the outputs after one step of ``h`` against each input:
-    a fresh instance per run (inputs ``job["inputs"]`` set from initialization on,
-    then each input moved by
-    ``job["delta"]`` times its value); ``change[j, i]`` output j's change for input i."""
+    a fresh instance per run (inputs ``job["inputs"]`` set from initialization on, then
+    each input moved by ``job["delta"]`` times its value); ``change[j, i]`` output j's
+    change for input i."""
     base = dict(job["inputs"])
 
     def outputs_with(values, k):
@@ -293,12 +294,11 @@ def feedthrough(job):
         return slave.run(1, job["h"])[0], slave
 
     reference, slave = outputs_with(base, 0)
-    inputs = [v.name for v in slave.md.modelVariables if v.causality == "input"]
     changes = []
-    for k, name in enumerate(inputs, start=1):
+    for k, name in enumerate(slave.inputs, start=1):
         moved = {**base, name: base[name] * (1.0 + job["delta"])}
         changes.append(outputs_with(moved, k)[0] - reference)
-    return dict(inputs=np.array(inputs), outputs=np.array(slave.outputs),
+    return dict(inputs=np.array(slave.inputs), outputs=np.array(slave.outputs),
                 reference=reference, change=np.array(changes).T)
 
 
@@ -307,8 +307,7 @@ def held_outputs(job):
     every input is set to ``moved`` without a step (direct feedthrough would show)."""
     slave = Slave(job["fmu"])
     before = slave.run(job["steps"], job["h"], job["inputs"])[-1]
-    inputs = [v.name for v in slave.md.modelVariables if v.causality == "input"]
-    slave.set({name: job["moved"].get(name, 1e3) for name in inputs})
+    slave.set({name: job["moved"].get(name, 1e3) for name in slave.inputs})
     after = np.array(slave.fmu.getReal([slave.vr[n] for n in slave.outputs]))
     return dict(before=before, after=after, outputs=np.array(slave.outputs))
 

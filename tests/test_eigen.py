@@ -95,12 +95,11 @@ def test_bearings_with_equal_directional_stiffnesses_are_isotropic(default_data)
         turn = quarter_turn(K.shape[0] // DOFS_PER_NODE)
         # Exact sums of the same entries either way; a few ulps of the largest allowed.
         commutes = np.abs(turn @ K - K @ turn).max() <= 8 * np.finfo(float).eps * abs(K).max()
-        A = state_matrix(system_at(matrices, 0.0, damping_spec(model)))
+        at_rest = system_at(matrices, 0.0, damping_spec(model))
         # The damped state matrix's spectral radius (stiffness-proportional damping puts
         # it at b*rho_K^2, 3.9e8 1/s here) scales the dense solver's round-off.
-        rho = np.abs(sla.eigvals(A)).max()
-        return model, matrices, commutes, modes(system_at(matrices, 0.0, damping_spec(model)),
-                                                12, DENSE), rho
+        rho = np.abs(sla.eigvals(state_matrix(at_rest))).max()
+        return model, matrices, commutes, modes(at_rest, 12, DENSE), rho
 
     def plane_split(at_rest, rho):
         """Largest |difference| of the lateral eigenvalues taken in sorted pairs, against

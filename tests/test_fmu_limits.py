@@ -160,11 +160,11 @@ def test_model_exchange_derivatives_are_the_state_equation(native_fmu, reduced_f
     out = run_scenario(dict(scenario="me_speed", fmu=str(native_fmu), values=values, bad=[]),
                        tmp_path)
     assert list(out["derivative_status"]) == ["ok"]
-    expected = r.A0 @ x + speed * (r.A1 @ x) + r.B @ u
+    expected = r.A(speed) @ x + r.B @ u
     # One matrix-vector product summed in another order: round-off of the largest term.
     np.testing.assert_allclose(out["derivatives"][0], expected, rtol=0,
                                atol=1e-12 * np.abs(expected).max())
-    flipped = r.A0 @ x - speed * (r.A1 @ x) + r.B @ u
+    flipped = r.A(-speed) @ x + r.B @ u
     assert np.abs(flipped - expected).max() > 1e-6 * np.abs(expected).max()  # it shows
 
 

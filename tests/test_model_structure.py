@@ -25,26 +25,25 @@ BASE = 1e-3
 SPIN = -200.0
 
 
-def declared_dependencies(path) -> dict[str, set[str]]:
-    """Output name -> the input names its ``dependencies`` list, from the FMU's XML."""
+def structure(path) -> tuple[list[str], dict[str, set[str]]]:
+    """From the FMU's XML: its input names, and output name -> the input names its
+    ``dependencies`` list."""
     with zipfile.ZipFile(path) as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
     variables = root.find("ModelVariables").findall("ScalarVariable")
     names = {str(i + 1): sv.get("name") for i, sv in enumerate(variables)}
-    out = {}
+    inputs = [sv.get("name") for sv in variables if sv.get("causality") == "input"]
+    declared = {}
     for unknown in root.find("ModelStructure").find("Outputs").findall("Unknown"):
         listed = (unknown.get("dependencies") or "").split()
-        out[names[unknown.get("index")]] = {names[i] for i in listed}
-    return out
+        declared[names[unknown.get("index")]] = {names[i] for i in listed}
+    return inputs, declared
 
 
 @pytest.mark.parametrize("kind", sorted(COMPONENTS))
 def test_component_outputs_depend_on_exactly_the_declared_inputs(kind, tmp_path):
     path = build_component(kind, tmp_path / f"{kind}.fmu", step=1e-4)
-    with zipfile.ZipFile(path) as z:
-        root = ET.fromstring(z.read("modelDescription.xml"))
-    inputs = [sv.get("name") for sv in root.iter("ScalarVariable")
-              if sv.get("causality") == "input"]
+    inputs, declared = structure(path)
     base = {name: (SPIN if name == "omega" else BASE) for name in inputs}
     r = run_scenario(dict(scenario="feedthrough", fmu=str(path), h=1e-4, inputs=base,
                           delta=0.1), tmp_path)
@@ -56,19 +55,15 @@ def test_component_outputs_depend_on_exactly_the_declared_inputs(kind, tmp_path)
     found = {str(name): {str(i) for i, moved in zip(r["inputs"], row)
                          if moved > 1e-9 * scale}
              for name, row in zip(r["outputs"], change)}
-    assert found == declared_dependencies(path)
+    assert found == declared
     assert any(found.values())  # the differences do see dependencies
 
 
 @pytest.mark.parametrize("backend", ["native", "pythonfmu"])
 def test_wheelset_outputs_depend_on_no_input(backend, request, tmp_path):
     path = request.getfixturevalue("native_fmu" if backend == "native" else "built_fmu")
-    with zipfile.ZipFile(path) as z:
-        root = ET.fromstring(z.read("modelDescription.xml"))
-    inputs = {sv.get("name") for sv in root.iter("ScalarVariable")
-              if sv.get("causality") == "input"}
-    declared = declared_dependencies(path)
-    assert len(declared) >= 20 and not any(deps & inputs for deps in declared.values())
+    inputs, declared = structure(path)
+    assert len(declared) >= 20 and not any(deps & set(inputs) for deps in declared.values())
     forces = {"omega": 300.0, "F_left_wheel_z": -2e4, "F_right_wheel_y": 5e3}
     r = run_scenario(dict(scenario="held_outputs", fmu=str(path), h=1e-4, steps=20,
                           inputs=forces, moved={"omega": -500.0}), tmp_path)

@@ -418,7 +418,7 @@ def test_c_host_model_exchange_derivatives_are_the_state_equation(c_host, native
     u[:6] = 1e3 * np.arange(1, 7)  # the host's six forces (value references 1 to 6)
     assert list(r.input_names[:6]) == [f"F_{w}_wheel_{a}" for w in ("left", "right")
                                        for a in "xyz"]
-    expected = r.A0 @ x + speed * (r.A1 @ x) + r.B @ u
+    expected = r.A(speed) @ x + r.B @ u
     # One matrix-vector product summed in another order: round-off of the largest term.
     np.testing.assert_allclose(found, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
 
