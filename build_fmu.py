@@ -44,6 +44,7 @@ from wheelset.fe.model import load_model  # noqa: E402
 from wheelset.plots import validation as plots  # noqa: E402
 from wheelset.progress import Stages, wanted  # noqa: E402
 from wheelset.reduction import ReductionOptions  # noqa: E402
+from wheelset.threads import blas_threads  # noqa: E402
 
 PROG = "build_fmu.py"
 
@@ -80,7 +81,9 @@ def euler_report(reduced) -> str:
 
 def run(argv) -> int:
     args = parse(argv)
-    return reported(PROG, lambda: build_and_validate(args, Stages(PROG, wanted(args.quiet))))
+    with blas_threads():  # small matrices: see wheelset.threads
+        return reported(PROG, lambda: build_and_validate(args, Stages(PROG,
+                                                                      wanted(args.quiet))))
 
 
 def build_and_validate(args, stage: Stages) -> int:

@@ -6,6 +6,7 @@ Build it with ``python3 -m sphinx -W --keep-going -n -b html docs build/docs``.
 from __future__ import annotations
 
 import importlib
+import shutil
 import sys
 from pathlib import Path
 
@@ -17,6 +18,11 @@ import sphinx.ext.autosummary  # noqa: E402
 from sphinx.ext.autosummary import _import_by_name  # noqa: E402
 
 import wheelset  # noqa: E402
+
+# The API pages are generated (autosummary, into api/, which git ignores): generated
+# afresh on every build, so that a page of a module since moved or removed cannot
+# outlive it and break the build.
+shutil.rmtree(ROOT / "docs" / "api", ignore_errors=True)
 
 project = "wheelset"
 author = "the wheelset developers"

@@ -183,6 +183,14 @@ MUTATIONS = (
              "k = self.vertical_stiffness\n        return self.radial_stiffness",
              "a bearing's vertical stiffness ignored (radial used)",
              ("tests/test_eigen.py::test_bearings_with_equal_directional_stiffnesses_are_isotropic",)),
+    Mutation("table-check-multithreaded", "src/wheelset/fmu/options.py",
+             "@limited_blas\ndef checked_table", "def checked_table",
+             "the FMU build's table check on the caller's BLAS threads",
+             ("tests/test_threads.py",)),
+    Mutation("binary-check-multithreaded", "src/wheelset/fmu/native/build.py",
+             "@limited_blas\ndef check_binary_steps", "def check_binary_steps",
+             "the native binary's check on the caller's BLAS threads",
+             ("tests/test_threads.py",)),
 )
 
 

@@ -218,8 +218,14 @@ def build(source: Path, out: Path) -> subprocess.CompletedProcess:
 
 
 def test_the_manual_builds_with_warnings_as_errors(sphinx, tmp_path):
+    # A page generated for a module since moved (an older checkout's) must not outlive it.
+    stale = MANUAL / "api" / "wheelset.moved_away.rst"
+    stale.parent.mkdir(exist_ok=True)
+    stale.write_text("wheelset.moved\\_away\n=====================\n\n"
+                     ".. automodule:: wheelset.moved_away\n")
     done = build(MANUAL, tmp_path)
     assert done.returncode == 0, done.stderr
+    assert not stale.exists()
     html = tmp_path / "html"
     for page in ("index", "fmu", "physics", "api", "api/wheelset"):
         assert (html / f"{page}.html").is_file(), page

@@ -45,6 +45,8 @@ RATE_TOLERANCE = 5e-2
 #: lateral, gravity at the contact point): the coupling's own error, measured 0.2 and
 #: 0.7 % (README).
 COUPLING_TOLERANCE = 1.5e-2
+#: Length of the run the figure test draws [s]: the 10 ms pulse and 20 ms after it.
+FIGURE_TIME = 0.03
 
 
 def hunting_eigenvalue(lin: hunting.HuntingSystem, speed: float) -> complex:
@@ -123,19 +125,19 @@ def package(tmp_path_factory):
     return desc, system.build_ssp(desc, out / "hunting.ssp", fmu, out), out
 
 
-@pytest.fixture(scope="module")
-def runs(package):
-    """``(description, {factor: (speed, History)}, folder)``: the package run at each
-    speed in its own process."""
+def run_package(package, factors, stop_time: float) -> dict:
+    """``{factor: (speed, History)}``: the package run over ``stop_time`` [s] at each
+    speed factor, each in its own process, side by side."""
     desc, ssp, out = package
     r0 = desc.contacts["left_wheel"].rolling_radius
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     started = {}
-    for factor in FACTORS:
+    for factor in factors:
         speed = factor * CRITICAL_SPEED
         job = dict(scenario="libcosim", description=str(DESCRIPTION), ssp=str(ssp),
-                   omega=-speed / r0, stop_time=STOP_TIME)
-        job_file, result = out / f"job_{factor}.json", out / f"result_{factor}.npz"
+                   omega=-speed / r0, stop_time=stop_time)
+        tag = f"{factor}_{stop_time:g}"
+        job_file, result = out / f"job_{tag}.json", out / f"result_{tag}.npz"
         job_file.write_text(json.dumps(job))
         started[factor] = (speed, result, subprocess.Popen(
             [sys.executable, str(RUNNER), str(job_file), str(result)], cwd=ROOT, env=env,
@@ -149,7 +151,24 @@ def runs(package):
         with np.load(result) as data:
             histories[factor] = (speed, system.History(
                 data["time"], tuple(str(n) for n in data["names"]), data["values"]))
-    return desc, histories, out
+    return histories
+
+
+@pytest.fixture(scope="module")
+def runs(package):
+    """``(description, {factor: (speed, History)}, folder)``: the package run long
+    enough for the identification, below and above the critical speed."""
+    desc, _, out = package
+    return desc, run_package(package, FACTORS, STOP_TIME), out
+
+
+@pytest.fixture(scope="module")
+def short_run(package):
+    """``(description, History)``: the package run above the critical speed for
+    FIGURE_TIME, the pulse and the first swing after it (what the figure test reads)."""
+    desc = package[0]
+    ((_, history),) = run_package(package, FACTORS[1:], FIGURE_TIME).values()
+    return desc, history
 
 
 def lateral_signals(desc, history: system.History) -> np.ndarray:
@@ -255,7 +274,7 @@ def test_hunting_description_connects_the_yaw_and_the_journals():
     assert desc.contacts["left_wheel"].journal_span == pytest.approx(2.128 - 0.088)
 
 
-def test_run_figure_shows_the_lateral_displacement_and_the_yaw(runs, tmp_path):
+def test_run_figure_shows_the_lateral_displacement_and_the_yaw(short_run, tmp_path):
     """The figure of ``wheelset system run systems/hunting.toml``: below the forces, the
     wheelset's lateral displacement and yaw, each the data of the run's CSV read back and
     combined here from the journals' columns and the journal positions of the model
@@ -264,8 +283,7 @@ def test_run_figure_shows_the_lateral_displacement_and_the_yaw(runs, tmp_path):
 
     from wheelset.plots.closed_loop import time_histories_figure
 
-    desc, histories, _ = runs
-    _, history = histories[FACTORS[1]]
+    desc, history = short_run
     csv = system.write_csv(history, tmp_path / "hunting_libcosim.csv")
     with open(csv) as handle:
         header = handle.readline().strip().split(",")
@@ -290,4 +308,4 @@ def test_run_figure_shows_the_lateral_displacement_and_the_yaw(runs, tmp_path):
         # quotient, in another order of the factor 1e3
         np.testing.assert_allclose(line.get_ydata(), 1e3 * expected, rtol=1e-12,
                                    atol=1e-12 * np.abs(1e3 * expected).max())
-        assert np.abs(expected).max() > 0  # the hunting oscillation is in it
+        assert np.abs(expected).max() > 0  # the pulse's response is in it

@@ -64,3 +64,37 @@ def test_the_command_line_runs_on_one_blas_thread(recorded, caller_setting, caps
     assert cli.main(["modes", str(DEFAULT_MODEL_PATH), "--speed", "700"]) == 0
     assert recorded == [{BLAS_THREADS}]
     assert "speed 700 rad/s" in capsys.readouterr().out
+
+
+@pytest.fixture
+def expm_threads(monkeypatch):
+    """BLAS thread counts seen inside every matrix exponential (the exact steps of the
+    FMU builds' checks)."""
+    import scipy.linalg
+
+    seen, original = [], scipy.linalg.expm
+
+    def spy(*args, **kwargs):
+        seen.append(blas_threads())
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(scipy.linalg, "expm", spy)
+    return seen
+
+
+def test_the_fmu_builds_table_check_runs_on_one_blas_thread(expm_threads, caller_setting,
+                                                            reduced_for_fmu):
+    from wheelset.fmu import checked_table, default_step
+
+    checked_table(reduced_for_fmu, default_step(reduced_for_fmu), grid=5)
+    assert expm_threads and all(seen == {BLAS_THREADS} for seen in expm_threads)
+
+
+def test_the_native_binarys_check_runs_on_one_blas_thread(expm_threads, caller_setting,
+                                                          native_fmu, reduced_for_fmu):
+    from wheelset.fmu import default_step, speed_limit
+    from wheelset.fmu.native.build import check_binary_steps
+
+    check_binary_steps(native_fmu, reduced_for_fmu, default_step(reduced_for_fmu),
+                       speed_limit(reduced_for_fmu), speeds=3)
+    assert expm_threads and all(seen == {BLAS_THREADS} for seen in expm_threads)

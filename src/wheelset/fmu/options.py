@@ -19,6 +19,7 @@ from ..fe.model import Model
 from ..reduction import (ReductionOptions, reduce_model, reduced_stability_threshold,
                          statespace, stepping)
 from ..reduction.statespace import ReducedModel
+from ..threads import limited_blas
 
 #: Output points a host is assumed to allow a run (fmpy doubles its output interval,
 #: starting from the default experiment's ``stepSize``, until a run has at most 1000).
@@ -144,6 +145,7 @@ class TableCheck:
     binary_error: float = math.nan  #: native: the compiled binary's steps, relative
 
 
+@limited_blas
 def checked_table(reduced: ReducedModel, h: float, grid: int = TABLE_GRID,
                   tolerance: float = stepping.TABLE_TOLERANCE) -> TableCheck:
     """The lowest-degree speed table at step ``h`` [s] whose every step over a fine grid

@@ -37,6 +37,7 @@ from ..exceptions import FmuBuildError
 from ..fileio import atomic_path
 from ..reduction import statespace, stepping
 from ..reduction.statespace import ReducedModel
+from ..threads import limited_blas
 from .description import (BASE_UNITS, check_model_description, default_experiment,
                           finish_tail, omega_bounds, output_dependencies, port_entries,
                           variable_info)
@@ -152,6 +153,7 @@ def replace_member(fmu: Path, member: str, data: bytes, target: Path) -> None:
         z.writestr(member, data)
 
 
+@limited_blas
 def build_fmu(reduced: ReducedModel, target: str | Path, description: str = "",
               options: FmuOptions = FmuOptions(), table: "TableCheck | None" = None) -> Path:
     """Build the FMU of ``reduced`` at ``target``, atomically: a failed build leaves no

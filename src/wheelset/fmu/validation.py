@@ -31,6 +31,7 @@ from ..fe.assembly import assemble, damping_spec, system_at
 from ..fe.eigen import EigenOptions, match_eigenvalues, modes
 from ..fe.model import Model
 from ..reduction.statespace import ReducedModel
+from ..threads import limited_blas
 from .identify import EraOptions, IdentifiedPoles, era
 
 
@@ -274,6 +275,7 @@ def match_poles(fe: np.ndarray, kinds, fit: IdentifiedPoles, excitation: np.ndar
     return tuple(out)
 
 
+@limited_blas
 def validate(fmu_path: str, model: Model, reduced: ReducedModel,
              options: ValidationOptions = ValidationOptions(),
              speeds: tuple[float, ...] | None = None) -> ValidationReport:

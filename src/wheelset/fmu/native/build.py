@@ -32,6 +32,7 @@ from ...exceptions import FmuBuildError
 from ...fileio import atomic_path
 from ...reduction.statespace import ReducedModel
 from ...reduction.stepping import TABLE_TOLERANCE, Stepper
+from ...threads import limited_blas
 from ..description import (BASE_UNITS, check_model_description, default_experiment,
                            in_schema_order, omega_bounds, output_dependencies,
                            variable_info)
@@ -300,6 +301,7 @@ class BinaryCheck:
     speeds: int  #: speeds and damping settings checked
 
 
+@limited_blas
 def check_binary_steps(fmu: Path, reduced: ReducedModel, h: float, limit: float,
                        speeds: int = 101,
                        tolerance: float = TABLE_TOLERANCE) -> BinaryCheck:
@@ -392,6 +394,7 @@ def model_guid(header: str) -> str:
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_OID, digest)) + "}"
 
 
+@limited_blas
 def build_native_fmu(reduced: ReducedModel, target: str | Path, description: str = "",
                      options: FmuOptions = FmuOptions(),
                      native: NativeOptions = NativeOptions()) -> tuple[Path, TableCheck]:
