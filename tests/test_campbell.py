@@ -62,22 +62,35 @@ def test_critical_speed_lies_on_the_1x_line(model, matrices, rotating_sweep):
     assert min(abs(f - one_x) for f in f_forward) / one_x < 1e-4
 
 
-def test_rotating_damping_threshold_is_the_first_forward_critical_speed(model, matrices,
-                                                                        rotating_sweep):
+@pytest.fixture(scope="module")
+def coarse(coarse_default_model):
+    """``(model, matrices)`` of the default wheelset on the coarse mesh (132 DOFs): the
+    threshold identities below hold on any mesh, and a threshold scan takes one dense
+    eigen-solution per speed, 0.4 s each on the default mesh."""
+    from wheelset.fe.assembly import assemble
+
+    return coarse_default_model, assemble(coarse_default_model)
+
+
+def test_rotating_damping_threshold_is_the_first_forward_critical_speed(coarse):
     # With stiffness-proportional material damping alone, the forward whirl's effective
     # damping is proportional to (whirl frequency - spin speed): it vanishes exactly where
     # the forward branch crosses the 1x line.
-    threshold = stability_threshold(matrices, damping_spec(model, "rotating"), model.speed_max)
-    first_forward = next(c for c in critical_speeds(rotating_sweep) if c.kind == "forward")
+    model, matrices = coarse
+    rotating = damping_spec(model, "rotating")
+    crossings = sweep(matrices, np.linspace(0.0, model.speed_max, 36), rotating)
+    threshold = stability_threshold(matrices, rotating, model.speed_max)
+    first_forward = next(c for c in critical_speeds(crossings) if c.kind == "forward")
     assert threshold is not None
-    # The crossing's interpolation error (7.8e-6, the threshold is 3e-8 off the true one).
+    # The crossing's interpolation error (7.7e-6, the threshold is 3e-8 off the true one).
     assert threshold == pytest.approx(first_forward.speed, rel=1e-4)
-    below = modes(system_at(matrices, 0.98 * threshold, damping_spec(model, "rotating")), 8)
-    above = modes(system_at(matrices, 1.02 * threshold, damping_spec(model, "rotating")), 8)
+    below = modes(system_at(matrices, 0.98 * threshold, rotating), 8)
+    above = modes(system_at(matrices, 1.02 * threshold, rotating), 8)
     assert below.eigenvalues.real.max() <= 0 < above.eigenvalues.real.max()
 
 
-def test_stationary_damping_has_no_threshold(model, matrices):
+def test_stationary_damping_has_no_threshold(coarse):
+    model, matrices = coarse
     assert stability_threshold(matrices, damping_spec(model, "stationary"),
                                model.speed_max) is None
 

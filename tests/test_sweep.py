@@ -340,12 +340,16 @@ def test_pulse_peak_against_the_full_model(coarse_data):
 
 def small_study(base: dict):
     """Twelve variants: two wheel masses x three damping values x two bores, the wider
-    bore invalid (six invalid variants); each valid structure is shared by three."""
+    bore invalid (six invalid variants); each valid structure is shared by three.
+
+    For the runner's tests: frequencies, a Campbell sweep and critical speeds, without
+    the stability threshold (its scan is four fifths of a variant's time; the threshold
+    quantity is checked by the tests of the wear study and of the command line)."""
     return study(base, [{"path": "disks.left_wheel.mass", "values": [300.0, 340.0]},
                         {"path": "damping.stiffness_coefficient",
                          "values": [5e-5, 1e-4, 2e-4]},
                         {"path": "sections[0].inner_diameter", "values": [0.026, 0.2]}],
-                 campbell_speeds=5, threshold_grid=6)
+                 campbell_speeds=5, stability_threshold=False)
 
 
 def test_invalid_variant_is_recorded_and_the_others_finish(coarse_data, tmp_path):
