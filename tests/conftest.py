@@ -123,6 +123,25 @@ def observed_rate(elements, errors) -> float:
     return np.polyfit(np.log(h), np.log(np.abs(errors)), 1)[0]
 
 
+#: Test files that take longest (measured, both cores busy: 50 to 125 s each), in the
+#: order the workers start them: longest first, so that no long file is left for the
+#: end while the other worker has nothing to do (longest-processing-time-first
+#: scheduling), and a file that builds the session's shared FMUs (tests/fmu_helpers.py)
+#: beside one that needs none, so that no worker starts by waiting for the other's build.
+LONGEST_FIRST = ("test_native_fmu.py", "test_docs.py", "test_port_truth.py", "test_cli.py",
+                 "test_fmu.py", "test_sweep.py", "test_fmu_limits.py",
+                 "test_system_command.py", "test_closed_loop.py", "test_model_structure.py",
+                 "test_reduction.py", "test_identities.py", "test_hunting.py",
+                 "test_hunting_cosim.py")
+
+
+def pytest_collection_modifyitems(items):
+    """The test files in :data:`LONGEST_FIRST`'s order, then the others as collected
+    (pytest-xdist keeps this order with ``--no-loadscope-reorder``)."""
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 @pytest.fixture(scope="session")
 def default_data() -> dict:
     """The default model file as a dictionary (copy it before changing it)."""

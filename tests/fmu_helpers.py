@@ -1,11 +1,12 @@
-"""Helpers of the FMU tests: the FMU built once per session, and scenarios run in a
-subprocess (:mod:`fmu_runner`) so that an abort at interpreter shutdown cannot fail a
-test whose simulation passed."""
+"""Helpers of the FMU tests: the FMU built once per session (once for all the session's
+workers), and scenarios run in a subprocess (:mod:`fmu_runner`) so that an abort at
+interpreter shutdown cannot fail a test whose simulation passed."""
 
 from __future__ import annotations
 
 import json
 import os
+import pickle
 import re
 import subprocess
 import sys
@@ -87,21 +88,50 @@ def fmpy_command(fmu: Path, csv: Path, *options: str,
     return done
 
 
-@pytest.fixture(scope="session")
-def reduced_for_fmu():
-    """The default model reduced for the FMU (with its stability threshold)."""
-    from wheelset.fmu import reduce_for_fmu
+def once_per_session(tmp_path_factory, name: str, produce):
+    """``produce(folder)``, computed once for the whole test session: under pytest-xdist
+    the first worker to ask computes it into a folder every worker sees and pickles the
+    value there, under a file lock; the others wait for it and read it back.  Without
+    xdist, a plain session-scoped computation.  ``name``: unique within the session."""
+    if "PYTEST_XDIST_WORKER" not in os.environ:
+        return produce(tmp_path_factory.mktemp(name))
+    from filelock import FileLock
+
+    # The session's base folder is the workers' common parent (pytest-N/popen-gwK).
+    shared = tmp_path_factory.getbasetemp().parent / "shared"
+    shared.mkdir(exist_ok=True)
+    stored = shared / f"{name}.pickle"
+    with FileLock(str(stored) + ".lock"):
+        if stored.is_file():
+            return pickle.loads(stored.read_bytes())
+        folder = shared / name
+        folder.mkdir(exist_ok=True)  # left by a worker whose produce() failed
+        value = produce(folder)
+        stored.write_bytes(pickle.dumps(value))
+        return value
+
+
+def _reduced_default(folder: Path):
     from wheelset.fe.model import load_model
+    from wheelset.fmu import reduce_for_fmu
 
     return reduce_for_fmu(load_model(DEFAULT_MODEL))
 
 
 @pytest.fixture(scope="session")
+def reduced_for_fmu(tmp_path_factory):
+    """The default model reduced for the FMU (with its stability threshold)."""
+    return once_per_session(tmp_path_factory, "reduced_default", _reduced_default)
+
+
+@pytest.fixture(scope="session")
 def built_fmu(tmp_path_factory, reduced_for_fmu) -> Path:
-    """The default model's FMU, built once per session into a temporary folder."""
+    """The default model's FMU (pythonfmu), built once per session into a temporary
+    folder."""
     from wheelset.fmu import build_fmu
 
-    return build_fmu(reduced_for_fmu, tmp_path_factory.mktemp("fmu") / "ru1sh.fmu")
+    return once_per_session(tmp_path_factory, "pythonfmu_default",
+                            lambda folder: build_fmu(reduced_for_fmu, folder / "ru1sh.fmu"))
 
 
 def exact_outputs(reduced, speeds, forces, h=1e-4):

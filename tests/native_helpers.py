@@ -8,13 +8,18 @@ from pathlib import Path
 
 import pytest
 
+from fmu_helpers import once_per_session
+
 
 @pytest.fixture(scope="session")
 def native_build(tmp_path_factory, reduced_for_fmu):
-    """``(path, TableCheck)`` of the default model's native FMU."""
+    """``(path, TableCheck)`` of the default model's native FMU (every platform), built
+    once for the session's workers."""
     from wheelset.fmu.native import build_native_fmu
 
-    return build_native_fmu(reduced_for_fmu, tmp_path_factory.mktemp("native") / "ru1sh.fmu")
+    return once_per_session(tmp_path_factory, "native_default",
+                            lambda folder: build_native_fmu(reduced_for_fmu,
+                                                            folder / "ru1sh.fmu"))
 
 
 @pytest.fixture(scope="session")
