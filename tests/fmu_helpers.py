@@ -111,6 +111,34 @@ def once_per_session(tmp_path_factory, name: str, produce):
         return value
 
 
+CLOSED_LOOP = ROOT / "systems" / "closed_loop.toml"
+
+
+def _fresh_clone_builds(folder: Path) -> dict:
+    from terminal import on_terminal, redirected
+
+    fmu = redirected(["build_fmu.py", str(DEFAULT_MODEL), "--supports", "free",
+                      "--backend", "pythonfmu"], folder)
+    assert fmu.returncode == 0, fmu.stdout + fmu.stderr
+    package = on_terminal(["system", "build", str(CLOSED_LOOP), "--backend", "pythonfmu",
+                           "--quiet"], folder)
+    assert package.returncode == 0, package.stdout + package.stderr
+    return dict(work=folder, fmu=fmu, package=package)
+
+
+@pytest.fixture(scope="session")
+def fresh_clone_builds(tmp_path_factory) -> dict:
+    """Two commands a new user runs in one working folder ``work``: ``python3
+    build_fmu.py --supports free --backend pythonfmu`` (stderr to a pipe; its run
+    ``fmu``), then ``wheelset system build systems/closed_loop.toml --backend pythonfmu
+    --quiet`` (stderr on a terminal; its run ``package``).  Once per session: the free
+    FMU and its validation (tests/test_fmu.py), the closed loop's package
+    (tests/test_closed_loop.py) and the commands themselves
+    (tests/test_system_command.py) are read from it.  Readers must not write into
+    ``work``."""
+    return once_per_session(tmp_path_factory, "fresh_clone", _fresh_clone_builds)
+
+
 def _reduced_default(folder: Path):
     from wheelset.fe.model import load_model
     from wheelset.fmu import reduce_for_fmu

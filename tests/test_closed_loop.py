@@ -50,13 +50,16 @@ def run_job(job: dict, workdir: Path, timeout: float = 600.0) -> dict:
 
 
 @pytest.fixture(scope="module")
-def package(tmp_path_factory):
-    """The default closed loop built once: free wheelset FMU, components, SSP."""
-    out = tmp_path_factory.mktemp("closed_loop")
+def package(fresh_clone_builds, tmp_path_factory):
+    """The default closed loop as ``wheelset system build`` built it (pythonfmu; the
+    session's run, tests/fmu_helpers.py): free wheelset FMU, components, SSP; and a
+    folder of this module's for the runs' files."""
+    build = fresh_clone_builds["work"] / "build"
     desc = system.load_description(DESCRIPTION)
-    fmu = system.build_wheelset_fmu(desc.model, out / "ru1sh_free.fmu", "pythonfmu")
-    ssp = system.build_ssp(desc, out / "closed_loop.ssp", fmu, out)
-    return dict(desc=desc, fmu=fmu, ssp=ssp, dir=out, reduced=system.reduced_model_of(fmu))
+    fmu = build / "closed_loop" / "ru1sh_free.fmu"
+    return dict(desc=desc, fmu=fmu, ssp=build / "closed_loop.ssp", dir=build / "closed_loop",
+                jobs=tmp_path_factory.mktemp("closed_loop_jobs"),
+                reduced=system.reduced_model_of(fmu))
 
 
 class Runs:
@@ -76,7 +79,7 @@ class Runs:
                        pulse=pulse)
             if omega is not None:
                 job["omega"] = omega
-            result = run_job(job, self.package["dir"] / "jobs")
+            result = run_job(job, self.package["jobs"])
             history = History(result["time"], tuple(str(n) for n in result["names"]),
                               result["values"])
             desc = dataclasses.replace(desc, step=step, stop_time=stop_time,
@@ -123,7 +126,7 @@ def test_contact_fmu_is_the_contact_law(package):
     result = run_job(dict(scenario="component",
                           fmu=str(package["dir"] / "wheel_rail_contact.fmu"),
                           parameters=params, inputs=inputs, stop_time=0.05, step=1e-3,
-                          outputs=["F_y", "F_z", "r_y", "r_z"]), package["dir"] / "jobs")
+                          outputs=["F_y", "F_z", "r_y", "r_z"]), package["jobs"])
     t = result["time"]
     V = -omega * r
     k = 2 * math.pi / L
@@ -150,7 +153,7 @@ def test_suspension_fmu_is_the_suspension_law(package):
     result = run_job(dict(scenario="component",
                           fmu=str(package["dir"] / "primary_suspension.fmu"),
                           parameters=params, inputs=inputs, stop_time=0.01, step=5e-4,
-                          outputs=["F_x", "F_y", "F_z"]), package["dir"] / "jobs")
+                          outputs=["F_x", "F_y", "F_z"]), package["jobs"])
     t = result["time"]
     w = math.pi / T
     for axis in "xyz":

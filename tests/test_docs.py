@@ -72,9 +72,9 @@ RUNS = {
                                      ('python3 -m pip install ".[test]"',
                                       'python3 -m pip install ".[docs]"')),
     "python3 -m pytest": Runner(".ci/run", "as written", ("python3 -m pytest",)),
-    "python3 build_fmu.py": Runner("tests/test_system_command.py::built",
+    "python3 build_fmu.py": Runner("tests/fmu_helpers.py::fresh_clone_builds",
                                    "on the default model, with --supports free",
-                                   ('"build_fmu.py", MODEL',)),
+                                   ('"build_fmu.py", str(DEFAULT_MODEL)',)),
     "python3 -m sphinx -W --keep-going -n -b html docs build/docs": Runner(
         "tests/test_docs.py::test_the_manual_builds_with_warnings_as_errors",
         "as written, into a folder of the test's", ('"-W", "--keep-going", "-n", "-b", "html"',)),

@@ -267,18 +267,14 @@ def test_velocity_outputs_are_the_rates_of_the_displacement_outputs(built_fmu,
         assert np.abs(central - velocity).max() <= 1e-6 * np.abs(velocity).max(), rate
 
 
-def test_free_variant_fmu_is_named_for_it_and_validates(tmp_path):
-    """``--supports free``: its own name and model identifier, a clean model description,
-    and the time-domain validation against the free FE model (nutation included)."""
+def test_free_variant_fmu_is_named_for_it_and_validates(fresh_clone_builds):
+    """``build_fmu.py --supports free``: its own name and model identifier, a clean model
+    description, and the time-domain validation against the free FE model (nutation
+    included), as the command printed it (the session's run, tests/fmu_helpers.py)."""
     from fmpy import read_model_description
 
-    from wheelset.fmu import build_fmu, reduce_for_fmu
-    from wheelset.fe.model import load_model
-    from wheelset.reduction import ReductionOptions
-
-    reduced = reduce_for_fmu(load_model(ROOT / "models" / "ru1sh_wheelset.toml"),
-                             ReductionOptions(supports="free"))
-    fmu = build_fmu(reduced, tmp_path / "ru1sh_free.fmu")
+    fmu = fresh_clone_builds["work"] / "build" / "ru1sh_free.fmu"
+    printed = fresh_clone_builds["fmu"].stdout
     md = read_model_description(str(fmu))
     assert md.coSimulation.modelIdentifier == "WheelsetRu1shFree"
     names = {v.name: v.causality for v in md.modelVariables}
@@ -286,8 +282,5 @@ def test_free_variant_fmu_is_named_for_it_and_validates(tmp_path):
     with zipfile.ZipFile(fmu) as z, z.open("resources/speed_table.npz") as table, \
             np.load(table) as data:
         assert float(md.defaultExperiment.stepSize) == float(data["h"])  # the table's step
-    path = statespace.save(reduced, tmp_path / "reduced.npz")
-    r = run_scenario(dict(scenario="validate", fmu=str(fmu), reduced=str(path),
-                          model=str(ROOT / "models" / "ru1sh_wheelset.toml")), tmp_path)
-    assert bool(r["passed"]), r["table"]
-    assert "| 700 | forward | 1.11639 | 19.9748 |" in str(r["table"])  # growing nutation
+    assert "validation passed: every target met" in printed
+    assert "| 700 | forward | 1.11639 | 19.9748 |" in printed  # growing nutation

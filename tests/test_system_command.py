@@ -3,7 +3,8 @@ in one working folder: the products of each in their own place, the libcosim mas
 optional extra, and progress on (and off) a terminal.
 
 The builds use the pythonfmu backend (the place of an FMU does not depend on its
-backend, and the pythonfmu build needs no compiler): about a minute.
+backend, and the pythonfmu build needs no compiler): about half a minute, once per
+session (``fresh_clone_builds``, tests/fmu_helpers.py).
 """
 
 from __future__ import annotations
@@ -16,11 +17,9 @@ from pathlib import Path
 
 import pytest
 
-from terminal import on_terminal, redirected
 from wheelset.vehicle import system
 
 ROOT = Path(__file__).resolve().parents[1]
-MODEL = str(ROOT / "models" / "ru1sh_wheelset.toml")
 DESCRIPTION = ROOT / "systems" / "closed_loop.toml"
 #: ``wheelset`` without libcosimpy, as after ``pip install .``: a finder first on
 #: ``sys.meta_path`` refuses it, before anything is imported.
@@ -47,17 +46,12 @@ def without_libcosimpy(argv, cwd, timeout=300.0) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
+def built(fresh_clone_builds):
     """``python3 build_fmu.py --supports free`` (stderr redirected), then ``wheelset
-    system build`` (with --quiet, on a terminal), in one working folder."""
-    work = tmp_path_factory.mktemp("fresh_clone")
-    fmu = redirected(["build_fmu.py", MODEL, "--supports", "free", "--backend",
-                      "pythonfmu"], work)
-    assert fmu.returncode == 0, fmu.stdout + fmu.stderr
-    package = on_terminal(["system", "build", str(DESCRIPTION), "--backend", "pythonfmu",
-                           "--quiet"], work)
-    assert package.returncode == 0, package.stdout + package.stderr
-    return work, fmu, package
+    system build`` (with --quiet, on a terminal), in one working folder (the session's
+    shared run of the two, tests/fmu_helpers.py)."""
+    b = fresh_clone_builds
+    return b["work"], b["fmu"], b["package"]
 
 
 def default_step(fmu: Path | zipfile.ZipFile) -> float:
