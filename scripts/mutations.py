@@ -191,6 +191,11 @@ MUTATIONS = (
              "@limited_blas\ndef check_binary_steps", "def check_binary_steps",
              "the native binary's check on the caller's BLAS threads",
              ("tests/test_threads.py",)),
+    Mutation("initial-unknowns-depend-on-everything", "src/wheelset/fmu/native/build.py",
+             'ET.SubElement(initial, "Unknown", index=index[name], dependencies=output_refs[name])',
+             'ET.SubElement(initial, "Unknown", index=index[name])',
+             "the native FMU's outputs at initialization on every known, inputs included",
+             ("tests/test_model_structure.py::test_wheelset_outputs_depend_on_no_input",)),
 )
 
 

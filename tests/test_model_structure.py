@@ -40,6 +40,32 @@ def structure(path) -> tuple[list[str], dict[str, set[str]]]:
     return inputs, declared
 
 
+def initial_dependencies(path) -> dict[str, set[str] | None]:
+    """From the FMU's XML: each ``<InitialUnknowns>`` entry's name -> the names its
+    ``dependencies`` list, ``None`` where the attribute is absent (which FMI 2.0 reads
+    as "depends on every known", the inputs included)."""
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    variables = root.find("ModelVariables").findall("ScalarVariable")
+    names = {str(i + 1): sv.get("name") for i, sv in enumerate(variables)}
+    found = {}
+    for unknown in root.find("ModelStructure").find("InitialUnknowns").findall("Unknown"):
+        listed = unknown.get("dependencies")
+        found[names[unknown.get("index")]] = (None if listed is None
+                                              else {names[i] for i in listed.split()})
+    return found
+
+
+def with_full_dependencies(path) -> dict[str, set[str]]:
+    """Output name -> every name its ``<Outputs>`` entry lists (inputs and states)."""
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    variables = root.find("ModelVariables").findall("ScalarVariable")
+    names = {str(i + 1): sv.get("name") for i, sv in enumerate(variables)}
+    return {names[u.get("index")]: {names[i] for i in (u.get("dependencies") or "").split()}
+            for u in root.find("ModelStructure").find("Outputs").findall("Unknown")}
+
+
 @pytest.mark.parametrize("kind", sorted(COMPONENTS))
 def test_component_outputs_depend_on_exactly_the_declared_inputs(kind, tmp_path):
     path = build_component(kind, tmp_path / f"{kind}.fmu", step=1e-4)
@@ -57,6 +83,8 @@ def test_component_outputs_depend_on_exactly_the_declared_inputs(kind, tmp_path)
              for name, row in zip(r["outputs"], change)}
     assert found == declared
     assert any(found.values())  # the differences do see dependencies
+    initial = initial_dependencies(path)
+    assert {name: initial[name] for name in declared} == declared  # at initialization too
 
 
 @pytest.mark.parametrize("backend", ["native", "pythonfmu"])
@@ -64,6 +92,11 @@ def test_wheelset_outputs_depend_on_no_input(backend, request, tmp_path):
     path = request.getfixturevalue("native_fmu" if backend == "native" else "built_fmu")
     inputs, declared = structure(path)
     assert len(declared) >= 20 and not any(deps & set(inputs) for deps in declared.values())
+    # At initialization too (an output without the attribute would depend on every
+    # input, an algebraic loop for a host that closes the loop through a contact).
+    initial = initial_dependencies(path)
+    outputs = with_full_dependencies(path)
+    assert {name: initial[name] for name in outputs} == outputs
     forces = {"omega": 300.0, "F_left_wheel_z": -2e4, "F_right_wheel_y": 5e3}
     r = run_scenario(dict(scenario="held_outputs", fmu=str(path), h=1e-4, steps=20,
                           inputs=forces, moved={"omega": -500.0}), tmp_path)

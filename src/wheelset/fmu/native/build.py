@@ -260,20 +260,25 @@ def model_description(reduced: ReducedModel, identifier: str, guid: str, step: f
     derivatives = ET.SubElement(structure, "Derivatives")
     initial = ET.SubElement(structure, "InitialUnknowns")
     states = [v.name for v in variables(reduced) if v.kind == "state"]
+    output_refs = {}
     for i, name in enumerate(reduced.output_names):
         # y = C x + D u: the inputs with D != 0 (as the pythonfmu FMU lists them), and for
         # Model Exchange the states with C != 0
         refs = [index[d] for d in depends[name]]
         refs += [index[states[j]] for j in np.flatnonzero(reduced.C[i])]
-        refs = sorted(refs, key=int)
+        output_refs[name] = " ".join(sorted(refs, key=int))
         kinds = " ".join("constant" for _ in refs)
-        ET.SubElement(outputs, "Unknown", index=index[name], dependencies=" ".join(refs),
+        ET.SubElement(outputs, "Unknown", index=index[name], dependencies=output_refs[name],
                       dependenciesKind=kinds)
     for var in variables(reduced):
         if var.kind == "derivative":
             ET.SubElement(derivatives, "Unknown", index=index[var.name])
+    # At initialization too an output is C x0 + D u: the same knowns (the states' start
+    # values and the feedthrough inputs).  Without the attribute a host must assume it
+    # depends on every known, inputs included, and finds an algebraic loop wherever a
+    # component closes the loop through its own feedthrough.
     for name in reduced.output_names:
-        ET.SubElement(initial, "Unknown", index=index[name])
+        ET.SubElement(initial, "Unknown", index=index[name], dependencies=output_refs[name])
     for var in variables(reduced):
         if var.kind == "derivative":
             ET.SubElement(initial, "Unknown", index=index[var.name])
