@@ -126,11 +126,14 @@ def observed_rate(elements, errors) -> float:
 #: Test files that take longest (measured, both cores busy: 50 to 125 s each), in the
 #: order the workers start them: longest first, so that no long file is left for the
 #: end while the other worker has nothing to do (longest-processing-time-first
-#: scheduling), and a file that builds the session's shared FMUs (tests/fmu_helpers.py)
-#: beside one that needs none, so that no worker starts by waiting for the other's build.
-LONGEST_FIRST = ("test_native_fmu.py", "test_docs.py", "test_port_truth.py", "test_cli.py",
-                 "test_fmu.py", "test_sweep.py", "test_fmu_limits.py",
-                 "test_system_command.py", "test_closed_loop.py", "test_model_structure.py",
+#: scheduling).  The native FMU's file comes first and the other files that need the
+#: session's native FMU (tests/fmu_helpers.py) come after a few minutes of work that
+#: needs none: on a fresh environment that first native build also compiles the C
+#: toolchain's libraries for each platform (200 s), and the other worker should not
+#: spend it waiting.
+LONGEST_FIRST = ("test_native_fmu.py", "test_docs.py", "test_cli.py", "test_fmu.py",
+                 "test_sweep.py", "test_system_command.py", "test_closed_loop.py",
+                 "test_port_truth.py", "test_fmu_limits.py", "test_model_structure.py",
                  "test_reduction.py", "test_identities.py", "test_hunting.py",
                  "test_hunting_cosim.py")
 
