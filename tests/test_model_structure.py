@@ -25,51 +25,33 @@ BASE = 1e-3
 SPIN = -200.0
 
 
-def structure(path) -> tuple[list[str], dict[str, set[str]]]:
-    """From the FMU's XML: its input names, and output name -> the input names its
-    ``dependencies`` list."""
+def structure(path) -> tuple[list[str], dict[str, set[str]], dict[str, set[str] | None]]:
+    """From the FMU's XML: its input names; output name -> the names its ``<Outputs>``
+    entry's ``dependencies`` list; and each ``<InitialUnknowns>`` entry's name -> the
+    names its ``dependencies`` list, ``None`` where the attribute is absent (which FMI
+    2.0 reads as "depends on every known", the inputs included)."""
     with zipfile.ZipFile(path) as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
     variables = root.find("ModelVariables").findall("ScalarVariable")
     names = {str(i + 1): sv.get("name") for i, sv in enumerate(variables)}
     inputs = [sv.get("name") for sv in variables if sv.get("causality") == "input"]
-    declared = {}
-    for unknown in root.find("ModelStructure").find("Outputs").findall("Unknown"):
-        listed = (unknown.get("dependencies") or "").split()
-        declared[names[unknown.get("index")]] = {names[i] for i in listed}
-    return inputs, declared
 
+    def listed(section: str) -> dict[str, set[str] | None]:
+        found = {}
+        for unknown in root.find("ModelStructure").find(section).findall("Unknown"):
+            refs = unknown.get("dependencies")
+            found[names[unknown.get("index")]] = (None if refs is None
+                                                  else {names[i] for i in refs.split()})
+        return found
 
-def initial_dependencies(path) -> dict[str, set[str] | None]:
-    """From the FMU's XML: each ``<InitialUnknowns>`` entry's name -> the names its
-    ``dependencies`` list, ``None`` where the attribute is absent (which FMI 2.0 reads
-    as "depends on every known", the inputs included)."""
-    with zipfile.ZipFile(path) as z:
-        root = ET.fromstring(z.read("modelDescription.xml"))
-    variables = root.find("ModelVariables").findall("ScalarVariable")
-    names = {str(i + 1): sv.get("name") for i, sv in enumerate(variables)}
-    found = {}
-    for unknown in root.find("ModelStructure").find("InitialUnknowns").findall("Unknown"):
-        listed = unknown.get("dependencies")
-        found[names[unknown.get("index")]] = (None if listed is None
-                                              else {names[i] for i in listed.split()})
-    return found
-
-
-def with_full_dependencies(path) -> dict[str, set[str]]:
-    """Output name -> every name its ``<Outputs>`` entry lists (inputs and states)."""
-    with zipfile.ZipFile(path) as z:
-        root = ET.fromstring(z.read("modelDescription.xml"))
-    variables = root.find("ModelVariables").findall("ScalarVariable")
-    names = {str(i + 1): sv.get("name") for i, sv in enumerate(variables)}
-    return {names[u.get("index")]: {names[i] for i in (u.get("dependencies") or "").split()}
-            for u in root.find("ModelStructure").find("Outputs").findall("Unknown")}
+    declared = {name: refs or set() for name, refs in listed("Outputs").items()}
+    return inputs, declared, listed("InitialUnknowns")
 
 
 @pytest.mark.parametrize("kind", sorted(COMPONENTS))
 def test_component_outputs_depend_on_exactly_the_declared_inputs(kind, tmp_path):
     path = build_component(kind, tmp_path / f"{kind}.fmu", step=1e-4)
-    inputs, declared = structure(path)
+    inputs, declared, initial = structure(path)
     base = {name: (SPIN if name == "omega" else BASE) for name in inputs}
     r = run_scenario(dict(scenario="feedthrough", fmu=str(path), h=1e-4, inputs=base,
                           delta=0.1), tmp_path)
@@ -83,20 +65,17 @@ def test_component_outputs_depend_on_exactly_the_declared_inputs(kind, tmp_path)
              for name, row in zip(r["outputs"], change)}
     assert found == declared
     assert any(found.values())  # the differences do see dependencies
-    initial = initial_dependencies(path)
     assert {name: initial[name] for name in declared} == declared  # at initialization too
 
 
 @pytest.mark.parametrize("backend", ["native", "pythonfmu"])
 def test_wheelset_outputs_depend_on_no_input(backend, request, tmp_path):
     path = request.getfixturevalue("native_fmu" if backend == "native" else "built_fmu")
-    inputs, declared = structure(path)
+    inputs, declared, initial = structure(path)
     assert len(declared) >= 20 and not any(deps & set(inputs) for deps in declared.values())
     # At initialization too (an output without the attribute would depend on every
     # input, an algebraic loop for a host that closes the loop through a contact).
-    initial = initial_dependencies(path)
-    outputs = with_full_dependencies(path)
-    assert {name: initial[name] for name in outputs} == outputs
+    assert {name: initial[name] for name in declared} == declared
     forces = {"omega": 300.0, "F_left_wheel_z": -2e4, "F_right_wheel_y": 5e3}
     r = run_scenario(dict(scenario="held_outputs", fmu=str(path), h=1e-4, steps=20,
                           inputs=forces, moved={"omega": -500.0}), tmp_path)

@@ -21,19 +21,25 @@ def blas_threads() -> set[int]:
     return {pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"}
 
 
-@pytest.fixture
-def recorded(monkeypatch):
-    """BLAS thread counts seen inside every dense and Arnoldi eigen-solution."""
+def record_threads(monkeypatch, owner, *names) -> list[set[int]]:
+    """The BLAS thread counts seen on entry to each call of ``owner``'s functions
+    ``names`` (each replaced by a spy that records, then calls it)."""
     seen = []
-    for name in ("_solve_dense", "_solve_arnoldi"):
-        original = getattr(eigen, name)
+    for name in names:
+        original = getattr(owner, name)
 
         def spy(*args, _original=original, **kwargs):
             seen.append(blas_threads())
             return _original(*args, **kwargs)
 
-        monkeypatch.setattr(eigen, name, spy)
+        monkeypatch.setattr(owner, name, spy)
     return seen
+
+
+@pytest.fixture
+def recorded(monkeypatch):
+    """BLAS thread counts seen inside every dense and Arnoldi eigen-solution."""
+    return record_threads(monkeypatch, eigen, "_solve_dense", "_solve_arnoldi")
 
 
 @pytest.fixture
@@ -72,14 +78,7 @@ def expm_threads(monkeypatch):
     FMU builds' checks)."""
     import scipy.linalg
 
-    seen, original = [], scipy.linalg.expm
-
-    def spy(*args, **kwargs):
-        seen.append(blas_threads())
-        return original(*args, **kwargs)
-
-    monkeypatch.setattr(scipy.linalg, "expm", spy)
-    return seen
+    return record_threads(monkeypatch, scipy.linalg, "expm")
 
 
 def test_the_fmu_builds_table_check_runs_on_one_blas_thread(expm_threads, caller_setting,

@@ -20,19 +20,19 @@ the direction of the smaller curvature) and ``b <= a``, eccentricity ``e^2 = 1 -
 b^2/a^2``, carrying the pressure ``p0 sqrt(1 - x^2/a^2 - y^2/b^2)`` with ``p0 = 3 P /
 (2 pi a b)``.  Matching the surface displacement of that pressure on an elastic
 half-space to the gap (Johnson, *Contact Mechanics*, 1985, section 4.2) gives, with the
-complete elliptic integrals ``K(e)`` and ``E(e)`` (scipy's ``ellipk``/``ellipe`` of the
-parameter ``m = e^2``)::
+complete elliptic integrals ``K(e)`` and ``E(e)`` of the parameter ``m = e^2``::
 
     A_small / A_large = (K - E) / (E / (1 - e^2) - K)       (fixes e)
     a^3 = 3 P (K - E) / (2 pi E* e^2 A_small)
     delta = 3 P K / (2 pi E* a)                              (the approach)
 
-``(K - E) / e^2`` is evaluated as Carlson's ``R_D(0, 1 - e^2, 1) / 3``, which keeps its
-digits as the ellipse becomes a circle, where ``K - E`` loses them to cancellation.
-
 and ``P`` grows as ``delta^(3/2)``, so the linearised normal stiffness about the static
 load is ``k = dP/d delta = 3 P / (2 delta)``.  For ``A = B`` the ellipse is the circle
 ``a^3 = 3 P R_e / (4 E*)`` with ``R_e = 1 / (2 A)``.
+
+``(K - E) / e^2`` is evaluated as Carlson's ``R_D(0, 1 - e^2, 1) / 3`` (scipy's
+``elliprd``; ``K`` is scipy's ``ellipk``), which keeps its digits as the ellipse becomes a
+circle, where ``K - E`` loses them to cancellation.
 """
 
 from __future__ import annotations
