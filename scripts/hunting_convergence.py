@@ -1,7 +1,7 @@
 """Convergence of the flexible wheelset's critical (hunting) speed, and of its
 difference from the rigid wheelset's, as the mesh and the reduction's band are refined.
 
-    python3 scripts/hunting_convergence.py [MODEL] [--conicity 0.2]
+    python3 scripts/hunting_convergence.py [MODEL] [--conicity 0.2] [--contact cone|centre]
 
 Prints two Markdown tables: the full finite-element model over the mesh's
 ``max_element_length``, and the reduced model (free supports, spin added back) over
@@ -83,9 +83,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("model", nargs="?", default=str(ROOT / "models" / "ru1sh_wheelset.toml"))
     parser.add_argument("--conicity", type=float, default=0.2)
+    parser.add_argument("--contact", choices=("cone", "centre"), default="cone",
+                        help="the contact on the coned tread (default) or the earlier one "
+                             "without the kinematic roll")
     args = parser.parse_args()
     model = load_model(args.model)
-    contact = hunting.Contact(conicity=args.conicity)
+    contact = hunting.Contact(conicity=args.conicity, on_cone=args.contact == "cone")
     rigid, _ = hunting.critical_speed(hunting.build_system(model, contact, variant="rigid"))
     print(f"conicity {args.conicity:g}; rigid wheelset: critical speed {rigid:.4f} m/s\n")
     print("| mesh max_element_length [m] | DOFs | flexible V_c [m/s] | V_c - V_c,rigid [m/s] "

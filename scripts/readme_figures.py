@@ -275,6 +275,7 @@ class Sources:
     manual: Path = ROOT / "docs"
     model: Path = ROOT / "models" / "ru1sh_wheelset.toml"
     system: Path = ROOT / "systems" / "closed_loop.toml"
+    hunting_system: Path = ROOT / "systems" / "hunting.toml"
     study: Path = ROOT / "studies" / "wear.toml"
 
 
@@ -573,7 +574,7 @@ def _free(sources: Sources) -> SimpleNamespace:
 
 @figure("free-size", "free",
         Within("the augmentation cut of the free basis falls among gaps of like width "
-               "(x5.0 at 24, x4.0 at 26, x6.8 at 28 vectors): round-off picks among them",
+               "(x5.0 at 23, x4.9 at 25, x6.9 at 27 vectors): round-off picks among them",
                slack=(0, 0, 0, 4, 8)))
 def _(r):
     b = r.reduction.basis
@@ -953,7 +954,8 @@ def _(r):
 
 @group("hunting", 21)
 def _hunting(sources: Sources) -> SimpleNamespace:
-    """What `wheelset hunting MODEL --conicity 0.05 0.2 0.4 --reduced 500` computes."""
+    """What `wheelset hunting MODEL --contact centre --conicity 0.05 0.2 0.4 --reduced 500`
+    computes."""
     from wheelset.vehicle import hunting
     from wheelset.fe.model import load_model
 
@@ -961,7 +963,7 @@ def _hunting(sources: Sources) -> SimpleNamespace:
     basis = hunting.reduced_basis(model, 500.0)
     rows = {}
     for conicity in (0.05, 0.2, 0.4):
-        contact = hunting.Contact(conicity=conicity)
+        contact = hunting.Contact(conicity=conicity, on_cone=False)
         rows[conicity] = {
             variant: hunting.analyse(hunting.build_system(
                 model, contact, variant=variant, basis=basis if variant == "reduced"
@@ -1033,7 +1035,7 @@ def _hunting_checks(sources: Sources) -> SimpleNamespace:
 
     model = load_model(sources.model)
     coarse = hunting.with_mesh(model, 0.2)  # mesh-converged to 1e-8 for hunting
-    contact = hunting.Contact(conicity=0.2, gravitational_stiffness=False)
+    contact = hunting.Contact(conicity=0.2, gravitational_stiffness=False, on_cone=False)
     klingel = {}
     for variant, m in (("rigid", model), ("flexible", coarse)):
         system = hunting.build_system(m, contact, hunting.NO_SUSPENSION, variant)
@@ -1047,7 +1049,7 @@ def _hunting_checks(sources: Sources) -> SimpleNamespace:
             errors.append(abs(f / (v / wavelength) - 1.0))
         klingel[variant] = errors
     rate = np.polyfit(np.log([0.25, 0.5, 1.0]), np.log(klingel["flexible"]), 1)[0]
-    loaded = hunting.Contact(conicity=0.2)
+    loaded = hunting.Contact(conicity=0.2, on_cone=False)
     rigid_system = hunting.build_system(model, loaded, variant="rigid")
     rigid, _ = hunting.critical_speed(rigid_system)
     bracket = hunting.HuntingOptions(speed_min=100.0, speed_max=200.0,
@@ -1067,11 +1069,10 @@ def _hunting_checks(sources: Sources) -> SimpleNamespace:
     mass = lateral @ (matrices.M @ lateral)
     inertia = yaw @ (matrices.M @ yaw) - (yaw @ (matrices.M @ lateral)) ** 2 / mass
     wheels = [d for d in model.disks if d.is_wheel]
-    journals = sorted(b.position for b in model.bearings)
     return SimpleNamespace(klingel=klingel, rate=rate, wavelength=wavelength, limit=limit,
                            mass=mass, inertia=inertia, geometry=rigid_system.geometry,
                            wheel_distance=abs(wheels[1].position - wheels[0].position),
-                           span=journals[-1] - journals[0], axle_load=loaded.axle_load)
+                           axle_load=loaded.axle_load)
 
 
 @figure("klingel-wavelength", "hunting-checks", EXACT)
@@ -1112,9 +1113,44 @@ def _(r):
     return f"mass ({r.mass:.1f} kg) and yaw inertia ({r.inertia:.1f} kg m^2)"
 
 
-@figure("journal-span", "hunting-checks", EXACT)
+@group("hunting-cosim", 15)
+def _hunting_cosim(sources: Sources) -> SimpleNamespace:
+    """The monolithic side of tests/test_hunting_cosim.py: the hunting system's critical
+    speed and its hunting eigenvalue at 0.8 and 1.2 times it, with and without the
+    compressed axle."""
+    from wheelset.vehicle import hunting, system
+
+    desc = system.load_description(sources.hunting_system)
+    full = system.hunting_reference(desc)
+    without = system.hunting_reference(desc, compressed_axle=False)
+    critical, _ = hunting.critical_speed(full)
+    modes = {(factor, kind): hunting.lateral_eigenvalue(model, factor * critical)
+             for factor in (0.8, 1.2) for kind, model in (("full", full), ("same", without))}
+    return SimpleNamespace(critical=critical, modes=modes)
+
+
+def _eigenvalue(lam: complex) -> str:
+    return f"{lam.real:+.3f} + {lam.imag:.3f}i"
+
+
+@figure("cosim-critical-speed", "hunting-cosim", EXACT)
 def _(r):
-    return f"span {r.span:.2f} m"
+    return f"{r.critical:.2f} m/s"  # the scan's Brent tolerance: 1e-6 of the speed
+
+
+for _factor, _where in ((0.8, "below"), (1.2, "above")):
+    @figure(f"cosim-speed-{_where}", "hunting-cosim", EXACT)
+    def _(r, factor=_factor):
+        return f"{factor * r.critical:.2f} ({factor:g} `V_c`)"
+
+    @figure(f"cosim-mode-{_where}", "hunting-cosim", EXACT)
+    def _(r, factor=_factor):
+        lam = r.modes[factor, "full"]
+        return f"{_eigenvalue(lam)} ({lam.imag / (2 * math.pi):.2f} Hz)"
+
+    @figure(f"cosim-same-{_where}", "hunting-cosim", EXACT)
+    def _(r, factor=_factor):
+        return _eigenvalue(r.modes[factor, "same"])
 
 
 def _convergence(sources: Sources, conicity: float, bands) -> SimpleNamespace:
@@ -1124,7 +1160,7 @@ def _convergence(sources: Sources, conicity: float, bands) -> SimpleNamespace:
     from wheelset.fe.model import load_model
 
     model = load_model(sources.model)
-    contact = hunting.Contact(conicity=conicity)
+    contact = hunting.Contact(conicity=conicity, on_cone=False)
     rigid, _ = hunting.critical_speed(hunting.build_system(model, contact, variant="rigid"))
     meshes = mesh_convergence(model, contact, MESHES)
     full = next(row.critical_speed for row in meshes

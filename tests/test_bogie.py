@@ -124,7 +124,7 @@ def test_bad_bogie_file(tmp_path, edit, message):
 
 
 def test_cli_bogie_on_the_cone_with_computed_creep(tmp_path, capsys, passenger):
-    """``wheelset hunting --on-cone --crown-radius 0.3 --bogie FILE``: the coefficients it
+    """``wheelset hunting --crown-radius 0.3 --bogie FILE``: the coefficients it
     prints are Kalker's from the Hertz ellipse (tests/test_kalker.py), the bogie's
     critical speeds are the library bogie's stability limits, with rigid wheelsets and
     with the reduced flexible ones of the band it names, and the CSV carries them."""
@@ -136,7 +136,7 @@ def test_cli_bogie_on_the_cone_with_computed_creep(tmp_path, capsys, passenger):
                                                              "max_element_length = 0.2"))
     model = load_model(coarse)
     out = tmp_path / "h"
-    assert main(["hunting", str(coarse), "--conicity", "0.2", "--on-cone",
+    assert main(["hunting", str(coarse), "--conicity", "0.2",
                  "--crown-radius", "0.3", "--bogie", str(BOGIE_FILE), "--bogie-band", "300",
                  "--sweep", "3", "--speed-max", "200", "--quiet", "-o", str(out)]) == 0
     text = capsys.readouterr().out

@@ -1,4 +1,5 @@
-"""Hunting stability of the wheelset on its primary suspension with linear creep forces.
+"""Hunting stability of the wheelset on its primary suspension with linear creep forces,
+with the earlier contact without the kinematic roll (``Contact(on_cone=False)``).
 
 Independent paths: Klingel's closed-form kinematic wavelength; the classic two-degree-
 of-freedom equations of a suspended wheelset (lateral displacement and yaw), written out
@@ -26,6 +27,9 @@ from wheelset.exceptions import ModelError
 from wheelset.fe.model import load_model
 
 
+#: The earlier contact, without the kinematic roll, which this file checks against the
+#: classic equations (the contact on the cone: tests/test_hunting_cone.py).
+CENTRE = hunting.Contact(on_cone=False)
 #: Travel speeds that bracket the default wheelset's critical speed at conicity 0.2
 #: (161 m/s), scanned on a coarser grid: the tests' scans cost a quarter as much.
 #: Brent's method to 1e-9 of the 100 m/s bracket (6e-10 of the speed): the default
@@ -63,7 +67,7 @@ def test_low_speed_hunting_frequency_approaches_klingel(model, coarse, variant):
     oscillation of wavelength 2*pi*sqrt(r0*a0/lambda).  The relative frequency error
     falls as V^2 (inertia against creep forces)."""
     conicity = 0.2
-    contact = hunting.Contact(conicity=conicity, gravitational_stiffness=False)
+    contact = hunting.Contact(on_cone=False, conicity=conicity, gravitational_stiffness=False)
     system = hunting.build_system(coarse if variant == "flexible" else model, contact,
                                   hunting.NO_SUSPENSION, variant)
     geo = system.geometry
@@ -83,7 +87,8 @@ def test_low_speed_hunting_frequency_approaches_klingel(model, coarse, variant):
 def test_unsuspended_wheelset_grows_slowly(model):
     """The classic result for the free wheelset: its kinematic oscillation is unstable
     at any speed (growth rate small, of order V^3 at low speed)."""
-    system = hunting.build_system(model, hunting.Contact(gravitational_stiffness=False),
+    system = hunting.build_system(model, hunting.Contact(on_cone=False,
+                                                         gravitational_stiffness=False),
                                   hunting.NO_SUSPENSION, "rigid")
     growth = np.array([_kinematic_mode(system, v).real for v in (0.5, 1.0)])
     assert np.all(growth > 0)
@@ -122,7 +127,7 @@ def _two_dof_state_matrix(speed, m, I, contact, suspension, r0, a0, b):
 def test_rigid_critical_speed_equals_two_dof_equations(model, conicity, f11, f22):
     """The critical speed, and there the hunting frequency and the mode's yaw (psi*a0
     over the lateral displacement)."""
-    contact = hunting.Contact(conicity=conicity, normal_stiffness=1e13,
+    contact = hunting.Contact(on_cone=False, conicity=conicity, normal_stiffness=1e13,
                               longitudinal_creep=f11, lateral_creep=f22)
     suspension = hunting.Suspension()
     m, I = _rigid_mass_and_yaw_inertia(model)
@@ -159,7 +164,8 @@ def test_rigid_critical_speed_equals_two_dof_equations(model, conicity, f11, f22
                          ids=["equal", "kalker-f22-below-f11"])
 def test_rigid_lateral_yaw_eigenvalues_equal_two_dof_at_one_speed(model, f11, f22):
     """Unequal creep coefficients tell f11 from f22."""
-    contact = hunting.Contact(conicity=0.2, normal_stiffness=1e13, longitudinal_creep=f11,
+    contact = hunting.Contact(on_cone=False, conicity=0.2, normal_stiffness=1e13,
+                              longitudinal_creep=f11,
                               lateral_creep=f22)
     suspension = hunting.Suspension()
     m, I = _rigid_mass_and_yaw_inertia(model)
@@ -179,7 +185,7 @@ def test_rigid_bounce_is_the_contact_and_suspension_springs_in_parallel(model):
     """The rigid wheelset's bounce (vertical translation) has no creep or gyroscopic
     coupling: one DOF, m z'' + 2 c_z z' + 2 (k_N + k_z) z = 0, with the mass integrated
     from the model file."""
-    contact, suspension = hunting.Contact(), hunting.Suspension()
+    contact, suspension = CENTRE, hunting.Suspension()
     m, _ = _rigid_mass_and_yaw_inertia(model)
     k = 2 * (contact.normal_stiffness + suspension.vertical_stiffness)
     c = 2 * suspension.vertical_damping
@@ -195,7 +201,7 @@ def test_rigid_bounce_is_the_contact_and_suspension_springs_in_parallel(model):
 
 @pytest.fixture(scope="module")
 def critical_speeds(model, coarse):
-    contact = hunting.Contact(conicity=0.2)
+    contact = hunting.Contact(on_cone=False, conicity=0.2)
 
     def scan(m, variant="flexible", basis=None):
         return hunting.critical_speed(hunting.build_system(m, contact, variant=variant,
@@ -234,7 +240,7 @@ def test_stiff_axle_gives_the_rigid_critical_speed(model, coarse):
     """The rigid wheelset is the limit of the flexible one as the axle stiffens (without
     material damping, whose stiffness-proportional part would grow with the axle's
     stiffness): the difference falls about as 1/E."""
-    contact = hunting.Contact(conicity=0.2)
+    contact = hunting.Contact(on_cone=False, conicity=0.2)
     rigid, _ = hunting.critical_speed(hunting.build_system(model, contact, variant="rigid"))
     gaps = []
     for factor in (1.0, 10.0, 100.0):
@@ -250,7 +256,7 @@ def test_stiff_axle_gives_the_rigid_critical_speed(model, coarse):
 def test_hunting_mode_couples_torsion(coarse, model):
     """In the flexible wheelset the longitudinal creep forces twist the axle: the
     hunting mode carries torsion between the wheels, the rigid one none."""
-    contact = hunting.Contact(conicity=0.2)
+    contact = hunting.Contact(on_cone=False, conicity=0.2)
     flexible = hunting.build_system(coarse, contact)
     rigid = hunting.build_system(model, contact, variant="rigid")
     v = 165.0  # above both critical speeds: the least damped mode is the hunting one
@@ -281,15 +287,17 @@ def _two_wheels_one_radius(model):
 
 
 @pytest.mark.parametrize("change, exception, message", [
-    (lambda m: (m, hunting.Contact(conicity=0.0), hunting.Suspension()), ValueError,
+    (lambda m: (m, hunting.Contact(on_cone=False, conicity=0.0), hunting.Suspension()),
+     ValueError,
      "conicity: expected a positive"),
-    (lambda m: (m, hunting.Contact(axle_load=-1.0), hunting.Suspension()), ValueError,
+    (lambda m: (m, hunting.Contact(on_cone=False, axle_load=-1.0), hunting.Suspension()),
+     ValueError,
      "axle_load: expected a positive finite value, found -1.0"),
-    (lambda m: (m, hunting.Contact(), hunting.Suspension(lateral_stiffness=math.nan)),
+    (lambda m: (m, CENTRE, hunting.Suspension(lateral_stiffness=math.nan)),
      ValueError, "suspension lateral_stiffness: expected a finite value >= 0"),
-    (lambda m: (replace(m, disks=m.disks[:1]), hunting.Contact(), hunting.Suspension()),
+    (lambda m: (replace(m, disks=m.disks[:1]), CENTRE, hunting.Suspension()),
      ModelError, "exactly two wheels (disks with rolling_radius), found 1"),
-    (lambda m: (_two_wheels_one_radius(m), hunting.Contact(), hunting.Suspension()),
+    (lambda m: (_two_wheels_one_radius(m), CENTRE, hunting.Suspension()),
      ModelError, "rolling_radius must be equal"),
 ], ids=["conicity", "axle-load", "suspension", "one-wheel", "radii"])
 def test_bad_input(coarse, change, exception, message):
@@ -299,7 +307,7 @@ def test_bad_input(coarse, change, exception, message):
 
 
 def test_bad_speed_range(coarse):
-    system = hunting.build_system(coarse, variant="rigid")
+    system = hunting.build_system(coarse, CENTRE, variant="rigid")
     with pytest.raises(ValueError, match="0 < speed_min < speed_max"):
         hunting.critical_speed(system, hunting.HuntingOptions(speed_min=10.0, speed_max=5.0))
     with pytest.raises(ValueError, match="positive travel speed"):
@@ -314,11 +322,13 @@ def test_cli_prints_both_critical_speeds(tmp_path, capsys, coarse):
     path = tmp_path / "coarse.toml"
     path.write_text(source)
     out = tmp_path / "h"
-    assert main(["hunting", str(path), "--conicity", "0.2", "--sweep", "4",
+    assert main(["hunting", str(path), "--conicity", "0.2", "--contact", "centre",
+                 "--sweep", "4",
                  "--speed-max", "200", "-o", str(out)]) == 0
     text = capsys.readouterr().out
-    rigid, _ = hunting.critical_speed(hunting.build_system(coarse, variant="rigid"), BRACKET)
-    flexible, _ = hunting.critical_speed(hunting.build_system(coarse), BRACKET)
+    rigid, _ = hunting.critical_speed(hunting.build_system(coarse, CENTRE, variant="rigid"),
+                                      BRACKET)
+    flexible, _ = hunting.critical_speed(hunting.build_system(coarse, CENTRE), BRACKET)
     # Printed to 3 decimals (5e-4 m/s), the command's own scan to Brent's xtol (1e-6 of a
     # bracket up to 199 m/s: 2e-4 m/s).
     for variant, expected in (("rigid", rigid), ("flexible", flexible)):

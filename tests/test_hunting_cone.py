@@ -82,7 +82,7 @@ def test_kinematic_wavelength_is_klingels_with_the_cones_slope(model, coarse, va
 
 def test_kinematic_roll_is_not_there_without_the_cone(model):
     """The earlier contact holds the roll at zero: the normal springs see no conicity."""
-    contact = hunting.Contact(conicity=0.2, gravitational_stiffness=False,
+    contact = hunting.Contact(conicity=0.2, gravitational_stiffness=False, on_cone=False,
                               normal_stiffness=RIGID_CONTACT)
     system = hunting.build_system(model, contact, hunting.NO_SUSPENSION, "rigid")
     j, _ = _kinematic_mode(system, 0.25)
@@ -249,7 +249,7 @@ def test_cli_json_names_every_parameter_used(tmp_path, capsys):
     coarse = tmp_path / "coarse.toml"
     coarse.write_text(DEFAULT_MODEL_PATH.read_text().replace("max_element_length = 0.05",
                                                              "max_element_length = 0.2"))
-    argv = ["hunting", str(coarse), "--conicity", "0.2", "--on-cone", "--crown-radius",
+    argv = ["hunting", str(coarse), "--conicity", "0.2", "--crown-radius",
             "0.3", "--sweep", "3", "--speed-max", "200", "--quiet", "-o", str(tmp_path / "h")]
     assert main([*argv, "--json"]) == 0
     report = json.loads(capsys.readouterr().out)

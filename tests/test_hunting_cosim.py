@@ -11,8 +11,8 @@ speeds side by side.
 
 from __future__ import annotations
 
-import dataclasses
 import json
+import math
 import os
 import subprocess
 import sys
@@ -21,97 +21,31 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import scipy.sparse as sp
 
 from wheelset.vehicle import hunting, system, track
-from wheelset.fe.elements import DOFS_PER_NODE, PSI, U, V
+from wheelset.fe.elements import DOFS_PER_NODE, PHI, PSI, THETA
 from wheelset.fe.ports import contact_kinematics
 from wheelset.fmu.identify import EraOptions, era
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = Path(__file__).with_name("system_runner.py")
 DESCRIPTION = ROOT / "systems" / "hunting.toml"
-#: Flexible critical speed at conicity 0.2 (README, "Hunting stability") [m/s].
-CRITICAL_SPEED = 160.927
 FACTORS = (0.8, 1.2)
 STOP_TIME = 0.6
 #: Free response used for the identification: from this time [s], one sample in
 #: DECIMATION steps.
 FREE_FROM, DECIMATION = 0.05, 100
-#: Relative, on the real part of the hunting eigenvalue: measured 3.0 and 4.2 % (README),
-#: the journal-chord yaw and gravity at the contact point that the package's inputs use.
-RATE_TOLERANCE = 5e-2
-#: Against the monolithic model with the co-simulation's inputs (journal yaw and
-#: lateral, gravity at the contact point): the coupling's own error, measured 0.2 and
-#: 0.7 % (README).
+#: Relative, on the real part of the hunting eigenvalue, against the monolithic model:
+#: measured 0.9 and 0.4 % (docs/hunting.md), the compressed axle that the wheelset FMU
+#: does not carry (0.24 % on the critical speed) and the spin held at omega.
+RATE_TOLERANCE = 2e-2
+#: Against the monolithic model without the compressed axle: the coupling's own error,
+#: an explicit exchange at a 1e-5 s step, measured 0.04 and 0.6 %.
 COUPLING_TOLERANCE = 1.5e-2
+#: Relative, on the frequency: measured 0.05 and 0.07 %.
+FREQUENCY_TOLERANCE = 5e-3
 #: Length of the run the figure test draws [s]: the 10 ms pulse and 20 ms after it.
 FIGURE_TIME = 0.03
-
-
-def hunting_eigenvalue(lin: hunting.HuntingSystem, speed: float) -> complex:
-    """The least damped mode of the monolithic model whose wheel centres move more
-    laterally than longitudinally (the hunting mode; the wheelset's fore-aft mode on
-    its longitudinal springs, which rolls on the free spin, is the other)."""
-    found = hunting.modes_at(lin, speed, hunting.HuntingOptions(count=12))
-    (nl, nr) = lin.geometry.wheel_nodes
-    best = None
-    for lam, q in zip(found.eigenvalues, found.shapes.T):
-        if lam == 0 or lam.imag <= 0:
-            continue
-        lateral = abs(q[DOFS_PER_NODE * nl + U] + q[DOFS_PER_NODE * nr + U])
-        longitudinal = abs(q[DOFS_PER_NODE * nl + V] + q[DOFS_PER_NODE * nr + V])
-        if lateral > longitudinal and (best is None or lam.real > best.real):
-            best = complex(lam)
-    return best
-
-
-def _rows(n: int, node: int, rows) -> sp.csr_matrix:
-    full = np.zeros((np.shape(rows)[0], n))
-    full[:, DOFS_PER_NODE * node:DOFS_PER_NODE * (node + 1)] = rows
-    return sp.csr_matrix(full)
-
-
-def _dof(n: int, node: int, dof: int, sign: float = 1.0) -> sp.csr_matrix:
-    row = np.zeros((1, DOFS_PER_NODE))
-    row[0, dof] = sign
-    return _rows(n, node, row)
-
-
-def with_cosimulation_inputs(lin: hunting.HuntingSystem) -> hunting.HuntingSystem:
-    """The monolithic model with the rolling-contact FMU's inputs: the wheelset's yaw
-    from the journals' longitudinal displacements, the lateral displacement of the
-    journal on the wheel's side for the wheel centre's, the gravitational force at the
-    contact point (``hunting.build_system``'s terms taken out, these put in)."""
-    n, geo, c = lin.matrices.n_dof, lin.geometry, lin.contact
-    r0, lam = geo.rolling_radius, c.conicity
-    bearings = sorted(lin.matrices.mesh.bearing_nodes,
-                      key=lambda b: lin.matrices.mesh.nodes[b])
-    span = lin.matrices.mesh.nodes[bearings[1]] - lin.matrices.mesh.nodes[bearings[0]]
-    yaw = (_dof(n, bearings[1], V) - _dof(n, bearings[0], V)) / span
-    gravity = c.axle_load * lam / (2.0 * geo.semi_distance)
-    K = lin.K_fixed.copy()
-    for side, node, offset, journal in zip((1.0, -1.0), geo.wheel_nodes,
-                                           geo.contact_offsets, bearings):
-        S = _rows(n, node, contact_kinematics(r0, offset))
-        y_w, psi_w, y_j = _dof(n, node, U, -1.0), _dof(n, node, PSI), _dof(n, journal, U, -1.0)
-        f11 = c.longitudinal_creep * side * lam / r0
-        K = K + f11 * (S[0].T @ y_w) + c.lateral_creep * (S[1].T @ psi_w) \
-            - gravity * (y_w.T @ y_w)
-        K = K - f11 * (S[0].T @ y_j) - c.lateral_creep * (S[1].T @ yaw) \
-            + gravity * (S[1].T @ y_j)
-    return dataclasses.replace(lin, K_fixed=sp.csr_matrix(K))
-
-
-def monolithic_system(desc) -> hunting.HuntingSystem:
-    """``wheelset.vehicle.hunting``'s system with the description's parameters."""
-    contact = desc.contacts["left_wheel"]
-    s = desc.suspensions["left_bearing"]
-    return hunting.build_system(desc.model, hunting.Contact(
-        conicity=contact.conicity, axle_load=contact.axle_load,
-        longitudinal_creep=contact.longitudinal_creep, lateral_creep=contact.lateral_creep,
-        normal_stiffness=contact.normal_stiffness), hunting.Suspension(
-        s.stiffness_x, s.stiffness_y, s.stiffness_z, s.damping_x, s.damping_y, s.damping_z))
 
 
 @pytest.fixture(scope="module")
@@ -125,15 +59,14 @@ def package(tmp_path_factory):
     return desc, system.build_ssp(desc, out / "hunting.ssp", fmu, out), out
 
 
-def run_package(package, factors, stop_time: float) -> dict:
-    """``{factor: (speed, History)}``: the package run over ``stop_time`` [s] at each
-    speed factor, each in its own process, side by side."""
+def run_package(package, speeds: dict, stop_time: float) -> dict:
+    """``{key: (speed, History)}``: the package run over ``stop_time`` [s] at each travel
+    speed of ``speeds`` (key -> m/s), each in its own process, side by side."""
     desc, ssp, out = package
     r0 = desc.contacts["left_wheel"].rolling_radius
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     started = {}
-    for factor in factors:
-        speed = factor * CRITICAL_SPEED
+    for factor, speed in speeds.items():
         job = dict(scenario="libcosim", description=str(DESCRIPTION), ssp=str(ssp),
                    omega=-speed / r0, stop_time=stop_time)
         tag = f"{factor}_{stop_time:g}"
@@ -157,9 +90,14 @@ def run_package(package, factors, stop_time: float) -> dict:
 @pytest.fixture(scope="module")
 def runs(package):
     """``(description, {factor: (speed, History)}, folder)``: the package run long
-    enough for the identification, below and above the critical speed."""
+    enough for the identification, below and above the monolithic model's flexible
+    critical speed on the cone."""
     desc, _, out = package
-    return desc, run_package(package, FACTORS, STOP_TIME), out
+    critical, _ = hunting.critical_speed(system.hunting_reference(desc))
+    # The file's speed is 0.8 V_c (its comment, and short_run's 1.2 V_c): to its 5 digits.
+    speed = -desc.omega * desc.contacts["left_wheel"].rolling_radius
+    assert speed == pytest.approx(0.8 * critical, rel=1e-4), (speed, critical)
+    return desc, run_package(package, {f: f * critical for f in FACTORS}, STOP_TIME), out
 
 
 @pytest.fixture(scope="module")
@@ -167,7 +105,9 @@ def short_run(package):
     """``(description, History)``: the package run above the critical speed for
     FIGURE_TIME, the pulse and the first swing after it (what the figure test reads)."""
     desc = package[0]
-    ((_, history),) = run_package(package, FACTORS[1:], FIGURE_TIME).values()
+    # The description's speed is 0.8 times the critical speed (systems/hunting.toml).
+    above = -1.5 * desc.omega * desc.contacts["left_wheel"].rolling_radius
+    ((_, history),) = run_package(package, {1.2: above}, FIGURE_TIME).values()
     return desc, history
 
 
@@ -178,11 +118,11 @@ def lateral_signals(desc, history: system.History) -> np.ndarray:
     left, right = g.left_journal, g.right_journal
     y = 0.5 * (history[f"wheelset.d_{left}_y"] + history[f"wheelset.d_{right}_y"])
     yaw = (history[f"wheelset.d_{right}_x"] - history[f"wheelset.d_{left}_x"]) \
-        / g.parameters["journal_span"]
+        / g.journal_span
     return np.column_stack([y, yaw * g.parameters["semi_distance"]])
 
 
-@pytest.mark.slow  # the hunting package built and co-simulated at two speeds: 80 s
+@pytest.mark.slow  # the hunting package built and co-simulated at two speeds: 110 s
 @pytest.mark.parametrize("factor", FACTORS, ids=["below", "above"])
 def test_cosimulated_hunting_rate_is_the_monolithic_eigenvalue(runs, factor):
     desc, histories, _ = runs
@@ -194,23 +134,23 @@ def test_cosimulated_hunting_rate_is_the_monolithic_eigenvalue(runs, factor):
     upper = found.poles.imag > 0
     dominant = found.poles[upper][np.argmax(found.relative_amplitude[upper])]
 
-    lin = monolithic_system(desc)
-    mono = hunting_eigenvalue(lin, speed)
-    same_inputs = hunting_eigenvalue(with_cosimulation_inputs(lin), speed)
+    lin = system.hunting_reference(desc)
+    mono = hunting.lateral_eigenvalue(lin, speed)
+    same_inputs = hunting.lateral_eigenvalue(system.hunting_reference(desc, False), speed)
     print(f"V = {speed:.3f} m/s: identified {dominant:.4f}, monolithic {mono:.4f}, "
           f"with the co-simulation's inputs {same_inputs:.4f} 1/s")
     assert np.sign(dominant.real) == np.sign(mono.real) == (1 if factor > 1 else -1)
     assert abs(dominant.real - mono.real) <= RATE_TOLERANCE * abs(mono.real)
     assert abs(dominant.real - same_inputs.real) <= COUPLING_TOLERANCE * abs(same_inputs.real)
-    assert abs(dominant.imag - mono.imag) <= 1e-2 * mono.imag  # measured 0.4 % (README)
+    assert abs(dominant.imag - mono.imag) <= FREQUENCY_TOLERANCE * mono.imag
     # the envelope itself: the amplitude over the last tenth against the first tenth
     # after the pulse, as the identified rate predicts to 10 %
     n = len(free) // 10
     early, late = (np.abs(samples[free][s]).max() for s in (slice(0, n), slice(-n, None)))
     expected = np.exp(mono.real * (history.time[free][-n] - history.time[free][0]))
     assert (late > early) == (factor > 1)
-    # Each maximum may sit anywhere in its 55 ms window (under one 70 ms period), over
-    # which the envelope changes by up to exp(10.8 * 0.055) = 1.8: a factor 2.
+    # Each maximum may sit anywhere in its 55 ms window (under one 68 ms period), over
+    # which the envelope changes by up to exp(11.2 * 0.055) = 1.85: a factor 2.
     assert 0.5 * expected < late / early < 2.0 * expected
 
 
@@ -241,37 +181,105 @@ def test_bad_hunting_description(change, message):
         system.parse_description(data, source="hunting.toml", base=DESCRIPTION.parent)
 
 
-def test_rolling_contact_law_is_the_hunting_model():
-    """The rolling contact law, written out here from the README's creepages, at a
-    state with every term nonzero; the travel speed from omega by V = -omega*r0."""
-    p = track.RollingContactParameters(rolling_radius=0.5, semi_distance=0.75, side=-1.0,
-                                       journal_span=2.0, conicity=0.3,
-                                       longitudinal_creep=2e6, lateral_creep=3e6,
-                                       normal_stiffness=1e9, axle_load=1e5)
-    v_x, v_y, d_z, y, yaw = 0.02, -0.01, 1e-5, 2e-3, 1e-3
-    speed = 50.0
-    f = track.rolling_contact_force(p, -speed / 0.5, v_x, v_y, d_z, y, yaw)
-    expected = (-2e6 * (v_x / speed + 0.3 * y / 0.5),
-                -3e6 * (v_y / speed - yaw) - 1e5 * 0.3 / 1.5 * y, -1e9 * d_z)
-    np.testing.assert_allclose(f, expected, rtol=1e-14)  # a few flops: some eps
+def test_rolling_contact_law_is_the_hunting_models_contact_on_the_cone():
+    """The rolling contact's loads at both wheels, mapped onto the wheel nodes (forces
+    through the contact point's rows, moments onto theta and psi, the torque onto phi),
+    are the generalized forces of the monolithic model's contact on the cone, ``-(K q +
+    C_v q'/V)`` (its matrices, assembled from the rows; the compressed axle, inside the
+    wheelset, taken out), at a random state with every term nonzero: f33, a contact
+    angle other than the cone's and a given yaw gravitational stiffness included."""
+    desc = system.load_description(DESCRIPTION)
+    model = desc.model
+    contact = hunting.Contact(conicity=0.3, axle_load=1.7e5, longitudinal_creep=2e7,
+                              lateral_creep=1.5e7, normal_stiffness=1.2e9, on_cone=True,
+                              contact_angle=0.25, spin_creep=4e4, spin_moment_creep=3e2,
+                              yaw_gravitational_stiffness=7e3)
+    lin = hunting.build_system(model, contact, hunting.NO_SUSPENSION)
+    load = 0.5 * contact.axle_load  # the compressed axle is the wheelset's, not the contact's
+    axle = hunting._axle_under_axial_force(lin.matrices, lin.geometry.wheel_nodes,
+                                           -load * math.tan(contact.angle))
+    fe_free = lin.K_fixed - axle  # without suspension: the contact terms alone
+    n, geo = lin.matrices.n_dof, lin.geometry
+    rng = np.random.default_rng(7)
+    q, qdot = rng.standard_normal(n) * 1e-3, rng.standard_normal(n) * 1e-2
+    speed = 40.0
+    expected = -(fe_free @ q + lin.C_creep @ qdot / speed)
+
+    found = np.zeros(n)
+    geometry = system.rolling_geometry(model)
+    for wheel, node in zip(sorted(geometry, key=lambda w: -geometry[w].parameters["side"]),
+                           geo.wheel_nodes):
+        p = track.RollingContactParameters(
+            **geometry[wheel].parameters, conicity=0.3, contact_angle=0.25,
+            longitudinal_creep=2e7, lateral_creep=1.5e7, spin_creep=4e4,
+            spin_moment_creep=3e2, normal_stiffness=1.2e9, axle_load=1.7e5,
+            yaw_gravitational_stiffness=7e3)
+        S = contact_kinematics(p.rolling_radius, p.contact_offset)
+        dofs = slice(DOFS_PER_NODE * node, DOFS_PER_NODE * (node + 1))
+        d, v = S @ q[dofs], S @ qdot[dofs]
+        at = q[dofs], qdot[dofs]
+        loads = track.rolling_contact_force(
+            p, -speed / p.rolling_radius, v[0], v[1], d[1], d[2], at[0][THETA], at[0][PSI],
+            at[1][PSI], at[1][PHI])
+        found[dofs] += S.T @ loads[:3]
+        found[dofs][THETA] += loads[3]
+        found[dofs][PSI] += loads[4]
+        found[dofs][PHI] += loads[5]
+    # Sums of a few dozen terms of mixed sizes (k_N q against f23 q'/V): 1e-12 of the
+    # largest generalized force.
+    np.testing.assert_allclose(found, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    assert np.abs(expected[DOFS_PER_NODE * geo.wheel_nodes[0] + PHI]) > 0
     with pytest.raises(ValueError, match="forward travel"):
-        track.rolling_contact_force(p, 1.0, v_x, v_y, d_z, y, yaw)
+        track.rolling_contact_force(p, 1.0, *np.zeros(8))
 
 
-def test_hunting_description_connects_the_yaw_and_the_journals():
+def test_hunting_description_connects_the_wheels_both_ways():
     desc = system.load_description(DESCRIPTION)
     links = set(system.connections(desc))
-    for wheel, journal in (("left_wheel", "left_bearing"), ("right_wheel", "right_bearing")):
+    for wheel in ("left_wheel", "right_wheel"):
         c = system.contact_element(wheel)
-        assert ("wheelset", f"d_{journal}_y", c, "y") in links
-        assert ("wheelset", "d_left_bearing_x", c, "x_left") in links
-        assert ("wheelset", "d_right_bearing_x", c, "x_right") in links
+        for name in ("v_x", "v_y", "d_y", "d_z"):
+            kind, axis = name.split("_")
+            assert ("wheelset", f"{kind}_{wheel}_{axis}", c, name) in links
+        for name in ("theta", "psi", "psi_rate", "phi_rate"):
+            assert ("wheelset", f"{name}_{wheel}", c, name) in links
         for axis in "xyz":
             assert (c, f"F_{axis}", "wheelset", f"F_{wheel}_{axis}") in links
-    assert desc.contacts["left_wheel"].side == 1.0 and desc.contacts["right_wheel"].side == -1.0
+        for axis in "xz":
+            assert (c, f"M_{axis}", "wheelset", f"M_{wheel}_{axis}") in links
+        assert (c, "T", "wheelset", f"T_{wheel}") in links
+    left, right = desc.contacts["left_wheel"], desc.contacts["right_wheel"]
+    assert left.side == 1.0 and right.side == -1.0
     # Differences of the model file's positions (a few eps); pytest's default rel 1e-6.
-    assert desc.contacts["left_wheel"].semi_distance == pytest.approx(0.79)
-    assert desc.contacts["left_wheel"].journal_span == pytest.approx(2.128 - 0.088)
+    assert left.semi_distance == pytest.approx(0.79)
+    assert (left.contact_offset, right.contact_offset) == (-0.078, 0.078)
+
+
+def test_hunting_description_computes_the_creep_coefficients_and_the_angle():
+    """``crown_radius`` gives Kalker's coefficients for Hertz's ellipse under half the
+    axle load; the contact angle and the yaw gravitational stiffness follow the
+    conicity; given entries override."""
+    import tomllib
+
+    from wheelset.vehicle.kalker import creep_coefficients
+
+    desc = system.load_description(DESCRIPTION)
+    c = desc.contacts["left_wheel"]
+    f = creep_coefficients(0.5 * c.axle_load, c.rolling_radius, 0.3)
+    assert (c.longitudinal_creep, c.lateral_creep, c.spin_creep) == (f.f11, f.f22, f.f23)
+    assert c.spin_moment_creep == 0.0
+    assert c.contact_angle == pytest.approx(math.atan(0.2), rel=1e-15)
+    assert c.yaw_gravitational_stiffness == pytest.approx(
+        c.axle_load * c.rolling_radius * 0.2 ** 2, rel=1e-14)  # tan(atan x) = x to eps
+    data = tomllib.loads(DESCRIPTION.read_text())
+    data["contact"].update(conicity=0.1, lateral_creep=9e6)
+    changed = system.parse_description(data, source="hunting.toml",
+                                       base=DESCRIPTION.parent).contacts["right_wheel"]
+    assert changed.lateral_creep == 9e6 and changed.longitudinal_creep == f.f11
+    assert changed.contact_angle == pytest.approx(math.atan(0.1), rel=1e-15)
+    data["contact"]["crown_radius"] = 1e-4  # a/b far outside Kalker's table
+    with pytest.raises(system.SystemDescriptionError, match="hunting.toml: contact: "):
+        system.parse_description(data, source="hunting.toml", base=DESCRIPTION.parent)
 
 
 def test_run_figure_shows_the_lateral_displacement_and_the_yaw(short_run, tmp_path):

@@ -23,6 +23,10 @@ from wheelset.vehicle.components import COMPONENTS, build_component
 #: travel of about 100 m/s (the rolling contact needs a positive travel speed).
 BASE = 1e-3
 SPIN = -200.0
+#: Parameters that are zero by default, set so that every structural dependency shows:
+#: the rolling contact's spin creep coefficients f23, f33 [N m, N m^2], f33 some hundred
+#: times a real one, so that its moment clears the threshold below.
+NONZERO = {"rolling_contact": {"spin_creep": 4.0e4, "spin_moment_creep": 3.0e4}}
 
 
 def structure(path) -> tuple[list[str], dict[str, set[str]], dict[str, set[str] | None]]:
@@ -53,16 +57,17 @@ def test_component_outputs_depend_on_exactly_the_declared_inputs(kind, tmp_path)
     path = build_component(kind, tmp_path / f"{kind}.fmu", step=1e-4)
     inputs, declared, initial = structure(path)
     base = {name: (SPIN if name == "omega" else BASE) for name in inputs}
-    r = run_scenario(dict(scenario="feedthrough", fmu=str(path), h=1e-4, inputs=base,
-                          delta=0.1), tmp_path)
+    r = run_scenario(dict(scenario="feedthrough", fmu=str(path), h=1e-4,
+                          inputs={**base, **NONZERO.get(kind, {})}, delta=0.1), tmp_path)
     change = np.abs(r["change"])
-    # Linear laws: a dependency moves the output by its coefficient times 1e-4 (in this
-    # FMU set at least 1e-4 of the largest output); round-off of a few terms is 1e-15 of
-    # it, so 1e-9 of the largest output tells the two apart.
-    scale = max(np.abs(r["reference"]).max(), change.max())
+    # Linear laws: a dependency moves an output by its coefficient times 1e-4 (in these
+    # FMUs at least 1e-7 of that output's size; the rolling contact's torque from the
+    # speed is the smallest); round-off of its few terms is 1e-15 of it, so 1e-9 of
+    # each output's own size tells the two apart.
+    scale = np.maximum(np.abs(r["reference"]), change.max(axis=1))
     found = {str(name): {str(i) for i, moved in zip(r["inputs"], row)
-                         if moved > 1e-9 * scale}
-             for name, row in zip(r["outputs"], change)}
+                         if moved > 1e-9 * size}
+             for name, row, size in zip(r["outputs"], change, scale)}
     assert found == declared
     assert any(found.values())  # the differences do see dependencies
     assert {name: initial[name] for name in declared} == declared  # at initialization too

@@ -39,9 +39,11 @@ def add_hunting_command(subparsers) -> None:
                    help="rail head's crown radius [m]: creep coefficients (f11, f22, and "
                         "f23 on the cone) and normal stiffness from Hertz's ellipse and "
                         "Kalker's table at the wheel load (given --f11, --f22 override)")
-    p.add_argument("--on-cone", action="store_true",
-                   help="the contact written on the coned tread: kinematic roll, spin "
-                        "creepage, the normal loads at the contact points")
+    p.add_argument("--contact", choices=("cone", "centre"), default="cone",
+                   help="cone (default): the contact written on the coned tread, with the "
+                        "kinematic roll, spin creepage and the normal loads at the "
+                        "contact points; centre: the earlier contact without the kinematic "
+                        "roll, for comparison")
     p.add_argument("--bogie", metavar="FILE",
                    help="also the bogie of two such wheelsets on the frame of FILE "
                         "(e.g. systems/bogie.toml), with rigid and with flexible wheelsets")
@@ -79,7 +81,8 @@ def _contact_parameters(args, model) -> dict:
     """The contact's parameters from the command line: given creep coefficients, or
     computed from Hertz's ellipse and Kalker's table (``--crown-radius``)."""
     given = {"longitudinal_creep": args.f11, "lateral_creep": args.f22}
-    values = {"axle_load": args.axle_load, "on_cone": args.on_cone}
+    on_cone = args.contact == "cone"
+    values = {"axle_load": args.axle_load, "on_cone": on_cone}
     if args.crown_radius is not None:
         from ..vehicle.kalker import creep_coefficients
 
@@ -88,7 +91,7 @@ def _contact_parameters(args, model) -> dict:
                                    args.crown_radius)
         values.update(longitudinal_creep=found.f11, lateral_creep=found.f22,
                       normal_stiffness=found.hertz.normal_stiffness,
-                      spin_creep=found.f23 if args.on_cone else 0.0)
+                      spin_creep=found.f23 if on_cone else 0.0)
     for name, value in given.items():
         if value is not None:
             values[name] = value
@@ -149,7 +152,7 @@ def run_hunting(args) -> int:
           f"load {args.axle_load:g} N, f11 = {c['longitudinal_creep']:.4g} N, f22 = "
           f"{c['lateral_creep']:.4g} N{spin}, k_N = "
           f"{c.get('normal_stiffness', _DEFAULT_CONTACT.normal_stiffness):.4g} N/m, contact "
-          f"{'on the cone' if args.on_cone else 'without kinematic roll'}; primary kx = "
+          f"{'on the cone' if c['on_cone'] else 'without kinematic roll'}; primary kx = "
           f"{args.kx:g} N/m, ky = {args.ky:g} N/m per journal; bogie frame fixed")
     for row in results:
         lam = row[0].conicity

@@ -43,6 +43,15 @@ by virtual work), and ``d_{bearing}``, ``v_{bearing}`` the journal's displacemen
 velocity, track frame.  Displacements then include the wheelset's rigid-body motion
 (translations and tilts); only the spin is outside, as the ``omega`` input.
 
+A free wheelset also gives, per wheel, its rotation about the track axes ``x_t`` (the
+tilt, axle ``theta``) and ``z_t`` (the yaw, axle ``psi``): outputs ``theta_{wheel}``,
+``psi_{wheel}`` [rad] and their rates ``theta_rate_{wheel}``, ``psi_rate_{wheel}``
+[rad/s], and takes the moments on the wheel about the same axes, inputs
+``M_{wheel}_x``, ``M_{wheel}_z`` [N.m] (they load the wheel node's ``theta`` and
+``psi``).  A contact on a coned tread needs them: its normal load turns with the tilt
+and its creep and gravity moments act on the wheel (docs/hunting.md, "The contact on
+the cone").
+
 Torques
 -------
 ``T_{disk}`` is a torque about the axle ``x`` axis on a disk (a wheel, a brake disc, a
@@ -135,6 +144,13 @@ def bearing_force_map(stiffness: np.ndarray) -> np.ndarray:
     return rows
 
 
+def _unit_row(dof: int) -> np.ndarray:
+    """The row (1 x 6) that picks one DOF of a node."""
+    row = np.zeros((1, DOFS_PER_NODE))
+    row[0, dof] = 1.0
+    return row
+
+
 def build_ports(model: Model, mesh: Mesh, supports: str = "ground") -> Ports:
     """The ports of a model.
 
@@ -144,7 +160,10 @@ def build_ports(model: Model, mesh: Mesh, supports: str = "ground") -> Ports:
     ``phi_rate_{wheel}`` [rad/s].  Per bearing, with ``supports="ground"``: the output
     ``F_{bearing}_{x,y,z}`` [N]; with ``supports="free"``: the input
     ``F_{bearing}_{x,y,z}`` [N] (force on the axle from the axle box) and the outputs
-    ``d_{bearing}_{x,y,z}`` [m], ``v_{bearing}_{x,y,z}`` [m/s] of the journal.
+    ``d_{bearing}_{x,y,z}`` [m], ``v_{bearing}_{x,y,z}`` [m/s] of the journal; and per
+    wheel the inputs ``M_{wheel}_{x,z}`` [N.m] (moments about ``x_t``, ``z_t``) and the
+    outputs ``theta_{wheel}``, ``psi_{wheel}`` [rad], ``theta_rate_{wheel}``,
+    ``psi_rate_{wheel}`` [rad/s] (the wheel's rotation about those axes).
 
     Raises
     ------
@@ -165,8 +184,7 @@ def build_ports(model: Model, mesh: Mesh, supports: str = "ground") -> Ports:
         full[:, DOFS_PER_NODE * node:DOFS_PER_NODE * (node + 1)] = rows
         return full
 
-    twist = np.zeros((1, DOFS_PER_NODE))
-    twist[0, PHI] = 1.0
+    twist = _unit_row(PHI)
     for disk, node in wheels:
         s = place(contact_kinematics(disk.rolling_radius, disk.contact_offset), node)
         inputs.append(s.T)
@@ -184,6 +202,18 @@ def build_ports(model: Model, mesh: Mesh, supports: str = "ground") -> Ports:
         in_names.append(f"T_{disk.name}")
         in_units.append("N.m")
     if supports == "free":
+        for disk, node in wheels:
+            for axis, dof in (("x", THETA), ("z", PSI)):
+                inputs.append(place(_unit_row(dof), node).T)
+                in_names.append(f"M_{disk.name}_{axis}")
+                in_units.append("N.m")
+        for disk, node in wheels:
+            tilt = place(np.vstack([_unit_row(THETA), _unit_row(PSI)]), node)
+            outputs_q += [tilt, np.zeros_like(tilt)]
+            outputs_v += [np.zeros_like(tilt), tilt]
+            out_names += [f"theta_{disk.name}", f"psi_{disk.name}",
+                          f"theta_rate_{disk.name}", f"psi_rate_{disk.name}"]
+            out_units += ["rad", "rad", "rad/s", "rad/s"]
         journal = contact_kinematics(0.0, 0.0)  # the axle centreline at the bearing
         for b, node in zip(model.bearings, mesh.bearing_nodes):
             rows = place(journal, node)

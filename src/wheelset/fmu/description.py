@@ -82,14 +82,23 @@ def port_description(name: str) -> str:
     if kind == "T":
         return (f"torque on {rest} about the axle x axis (drive or brake), positive in the "
                 "sense of positive omega")
+    for angle, about in (("theta", "the track x axis (tilt)"),
+                         ("psi", "the track z axis (yaw)")):
+        if kind == angle and rest.startswith("rate_"):
+            return f"rotation rate of {rest[5:]} about {about}"
+        if kind == angle:
+            return f"rotation of {rest} about {about}"
     where, axis = rest.rsplit("_", 1)
+    if kind == "M":
+        return f"moment on {where} about {_AXES[axis]}"
     if kind == "F" and where.endswith("wheel"):
         return f"contact force on {where} at its contact point, {_AXES[axis]}"
     if kind == "F":
         return f"force of the axle on the axle box through {where}, {_AXES[axis]}"
+    point = "contact point" if where.endswith("wheel") else "journal"
     if kind == "v":
-        return f"elastic velocity of the {where} contact point, {_AXES[axis]}"
-    return f"elastic displacement of the {where} contact point, {_AXES[axis]}"
+        return f"elastic velocity of the {where} {point}, {_AXES[axis]}"
+    return f"elastic displacement of the {where} {point}, {_AXES[axis]}"
 
 
 def port_entries(names, units) -> list[dict[str, str]]:

@@ -68,12 +68,24 @@ def _contact_units() -> dict:
 
 
 def _rolling_contact_units() -> dict:
-    units = {"omega": "rad/s", "v_x": "m/s", "v_y": "m/s", "d_z": "m", "y": "m",
-             "x_left": "m", "x_right": "m", "F_x": "N", "F_y": "N", "F_z": "N",
-             "rolling_radius": "m", "semi_distance": "m", "side": "1",
-             "journal_span": "m", "conicity": "1", "longitudinal_creep": "N",
-             "lateral_creep": "N", "normal_stiffness": "N/m", "axle_load": "N"}
+    units = {"omega": "rad/s", "v_x": "m/s", "v_y": "m/s", "d_y": "m", "d_z": "m",
+             "theta": "rad", "psi": "rad", "psi_rate": "rad/s", "phi_rate": "rad/s",
+             "F_x": "N", "F_y": "N", "F_z": "N", "M_x": "N.m", "M_z": "N.m", "T": "N.m",
+             "rolling_radius": "m", "semi_distance": "m", "contact_offset": "m",
+             "side": "1", "conicity": "1", "contact_angle": "rad",
+             "longitudinal_creep": "N", "lateral_creep": "N", "spin_creep": "N.m",
+             "spin_moment_creep": "N.m2", "normal_stiffness": "N/m", "axle_load": "N",
+             "yaw_gravitational_stiffness": "N.m/rad"}
     return units
+
+
+def _rolling_contact_dependencies() -> dict:
+    """Which inputs each load of :func:`wheelset.vehicle.track.rolling_contact_force`
+    reads (``omega`` wherever a creepage divides by the speed)."""
+    creep = ["omega", "v_y", "psi", "psi_rate", "phi_rate"]
+    return {"F_x": ["omega", "v_x", "d_y"], "F_y": [*creep, "d_y", "d_z", "theta"],
+            "F_z": ["d_y", "d_z", "theta"], "M_x": ["d_y", "d_z", "theta"],
+            "M_z": creep, "T": creep}
 
 
 def _suspension_units() -> dict:
@@ -93,9 +105,7 @@ CONTACT = Component(
 ROLLING_CONTACT = Component(
     slave="rolling_contact_slave.py", model_identifier="RollingContact",
     units=_rolling_contact_units(),
-    dependencies={"F_x": ["omega", "v_x", "y"], "F_y": ["omega", "v_y", "y", "x_left",
-                                                        "x_right"],
-                  "F_z": ["d_z"]},
+    dependencies=_rolling_contact_dependencies(),
     parameters=track.RollingContactParameters)
 SUSPENSION = Component(
     slave="suspension_slave.py", model_identifier="PrimarySuspension",
@@ -107,6 +117,8 @@ COMPONENTS = {"contact": CONTACT, "rolling_contact": ROLLING_CONTACT,
 
 #: Units beyond the wheelset FMU's, as SI base-unit exponents.
 _MORE_UNITS = {"m/s": {"m": 1, "s": -1}, "N/m": {"kg": 1, "s": -2},
+               "N.m2": {"kg": 1, "m": 3, "s": -2}, "N.m/rad": {"kg": 1, "m": 2, "s": -2,
+                                                             "rad": -1},
                "N.s/m": {"kg": 1, "s": -1}, "m.rad": {"m": 1, "rad": 1}, "1": {}}
 
 

@@ -13,6 +13,11 @@ along the track at the travel speed ``V``: the bogie frame, held fixed in that f
 * **Primary suspension** at every journal (bearing node), track frame: springs
   ``k_x, k_y, k_z`` and dampers ``c_x, c_y, c_z`` between the axle centreline and the
   bogie frame (:class:`Suspension`).
+
+The contact is written on the coned tread (:class:`Contact`, ``on_cone=True``, the
+default; "On the cone" below).  The earlier contact, ``on_cone=False``, kept for
+comparison, is this:
+
 * **Normal contact**: a linearised Hertz spring ``k_N`` in ``z_t`` at each contact point;
   it carries the vertical and roll motion.  The kinematic roll of a coned wheelset is
   not modelled (it enters the lateral dynamics only through the gravitational stiffness).
@@ -46,7 +51,7 @@ no flange contact, creepages small enough for the forces to stay below saturatio
 
 On the cone
 -----------
-``Contact(on_cone=True)`` writes each contact at the contact point of a coned tread of
+``Contact(on_cone=True)`` (the default) writes each contact at the contact point of a coned tread of
 slope ``t = tan(delta0)`` on a knife-edge rail, so that the kinematic roll comes out of
 the model instead of being held at zero:
 
@@ -68,8 +73,9 @@ between the wheels (the loads' lateral parts press them together): the rigid
 wheelset's lateral gravitational stiffness is ``2 W t / (a0 - r0 t)`` to first order
 (the tilted normals and the load transfer between the wheels, each half), its yaw
 gravitational stiffness ``W t (r0 t - a0)``, negative; both equal the exact potential of
-a cone on knife-edge rails (tests/test_hunting_cone.py).  The earlier contact stays the
-default until the rolling-contact component FMU carries the same law.
+a cone on knife-edge rails (tests/test_hunting_cone.py).  The rolling-contact
+component FMU carries the same law (:func:`wheelset.vehicle.track.rolling_contact_force`),
+all but the compressed axle, which is inside the wheelset.
 
 The rigid wheelset
 ------------------
@@ -172,10 +178,10 @@ class Contact:
         Include the gravitational terms: the lateral stiffness ``W*lambda/a0`` or, on the
         cone, the normal loads' rotation with the wheel and their moment arms.
     on_cone : bool
-        Write the contact on the coned tread (the module's "On the cone"): the
-        normal gap, the rolling radius and the normal loads at the contact point, the
-        spin creepage; so the kinematic roll and its gyroscopic coupling come out of the
-        model.  False: the earlier contact, without the kinematic roll.
+        Write the contact on the coned tread (the module's "On the cone", the default):
+        the normal gap, the rolling radius and the normal loads at the contact point,
+        the spin creepage; so the kinematic roll and its gyroscopic coupling come out of
+        the model.  False: the earlier contact, without the kinematic roll.
     contact_angle : float or None
         ``delta0`` [rad], the tread's slope at the contact (on the cone only); None: the
         cone's, ``arctan(lambda)``.
@@ -203,7 +209,7 @@ class Contact:
     lateral_creep: float = 1.0e7
     normal_stiffness: float = 1.5e9
     gravitational_stiffness: bool = True
-    on_cone: bool = False
+    on_cone: bool = True
     contact_angle: float | None = None
     spin_creep: float = 0.0
     spin_moment_creep: float = 0.0
@@ -729,6 +735,30 @@ def least_damped_mode(system: HuntingSystem, speed: float,
                        frequency_hz=abs(value.imag) / (2 * math.pi),
                        lateral=lateral / scale, yaw=yaw / scale, torsion=torsion / scale,
                        shape=q / scale)
+
+
+def lateral_eigenvalue(system: HuntingSystem, speed: float, count: int = 12) -> complex:
+    """The eigenvalue of the least damped mode at ``speed`` [m/s] whose wheel centres
+    move more laterally than longitudinally (of the ``count`` lowest): the hunting mode,
+    where the least damped one may be the fore-aft mode on the longitudinal springs,
+    which rolls on the free spin (a model that holds the spin, such as the FMU, has
+    none)."""
+    found = modes_at(system, speed, HuntingOptions(count=count))
+    (nl, nr) = system.geometry.wheel_nodes
+    best = None
+    for lam, q in zip(found.eigenvalues, found.shapes.T):
+        if lam == 0 or lam.imag <= 0:
+            continue
+        if system.basis is not None:
+            q = system.basis @ q
+        lateral = abs(q[DOFS_PER_NODE * nl + U] + q[DOFS_PER_NODE * nr + U])
+        longitudinal = abs(q[DOFS_PER_NODE * nl + V] + q[DOFS_PER_NODE * nr + V])
+        if lateral > longitudinal and (best is None or lam.real > best.real):
+            best = complex(lam)
+    if best is None:
+        raise ValueError(f"at {speed} m/s: no oscillatory lateral mode among the {count} "
+                         "lowest")
+    return best
 
 
 @dataclass(frozen=True)

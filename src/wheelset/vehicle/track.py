@@ -451,12 +451,14 @@ def suspension_frame(p) -> Frame:
     return Frame(tuple(Pulse(h, p.pulse_duration) for h in (p.pulse_x, p.pulse_y, p.pulse_z)))
 
 
+
+
 @dataclass(frozen=True)
 class RollingContactParameters:
-    """Parameters of one rolling contact (linear creep forces): the rolling-contact
-    FMU's parameter names.
+    """Parameters of one rolling contact on a coned tread (linear creep forces): the
+    rolling-contact FMU's parameter names.
 
-    The geometry (``rolling_radius``, ``semi_distance``, ``side``, ``journal_span``)
+    The geometry (``rolling_radius``, ``semi_distance``, ``contact_offset``, ``side``)
     comes from the wheelset model file; the rest from the system description.
 
     Attributes
@@ -465,43 +467,80 @@ class RollingContactParameters:
         ``r0`` [m], nominal rolling radius; ``V = -omega*r0``.
     semi_distance : float
         ``a0`` [m], half the lateral distance between the two contact points.
+    contact_offset : float
+        The contact point's offset from the wheel centre along the axle ``x`` [m] (the
+        model file's ``contact_offset``).
     side : float
         ``s``: +1 for the left wheel (``+y_t``), -1 for the right one [-].
-    journal_span : float
-        Distance between the two journals along the axle [m], for the yaw angle.
     conicity : float
-        Equivalent conicity ``lambda`` [-].
+        Equivalent conicity ``lambda`` [-]: the rolling radius changes by ``s lambda``
+        per lateral shift of the contact point.
+    contact_angle : float
+        ``delta0`` [rad], the tread's slope at the contact (the normal's tilt); the
+        cone's is ``arctan(lambda)``.
     longitudinal_creep, lateral_creep : float
         Kalker's ``f11``, ``f22`` of this contact [N].
+    spin_creep : float
+        Kalker's ``f23`` [N m].
+    spin_moment_creep : float
+        Kalker's ``f33`` [N m^2].
     normal_stiffness : float
         Linearised Hertz stiffness ``k_N`` [N/m].
     axle_load : float
-        ``W`` [N], for the lateral gravitational stiffness ``W*lambda/(2*a0)`` of each
-        wheel (0: none).
+        ``W`` [N]; each contact carries ``W/2`` (0: no gravitational terms).
+    yaw_gravitational_stiffness : float
+        The wheelset's yaw gravitational stiffness from the contact points' shift along
+        the rails [N m/rad], half of it at each contact; a cone on a knife-edge rail
+        has ``W r0 tan(delta0)^2``.
     """
 
     rolling_radius: float = 0.4785
     semi_distance: float = 0.79
+    contact_offset: float = -0.078
     side: float = 1.0
-    journal_span: float = 2.04
     conicity: float = 0.2
+    contact_angle: float = 0.1973955598498808  # arctan(0.2) in the FMU's 16 digits
     longitudinal_creep: float = 1.0e7
     lateral_creep: float = 1.0e7
+    spin_creep: float = 0.0
+    spin_moment_creep: float = 0.0
     normal_stiffness: float = 1.5e9
     axle_load: float = 23.5e3 * 9.81
+    yaw_gravitational_stiffness: float = 4412.4399  # W r0 0.2^2
 
 
-def rolling_contact_force(p, omega: float, v_x: float, v_y: float, d_z: float, y: float,
-                          yaw: float) -> np.ndarray:
-    """Force on the wheel at its contact point ``(F_x, F_y, F_z)`` [N]: linear creep
-    forces, the normal contact spring and the lateral gravitational stiffness.
+#: The rolling contact's inputs (outputs of the free wheelset at this wheel) and
+#: outputs (loads on the wheel), in the order of :func:`rolling_contact_force`.
+ROLLING_INPUTS = ("v_x", "v_y", "d_y", "d_z", "theta", "psi", "psi_rate", "phi_rate")
+ROLLING_OUTPUTS = ("F_x", "F_y", "F_z", "M_x", "M_z", "T")
 
-    ::
 
-        V = -omega*r0
-        xi_x = v_x/V - s*lambda*y/r0      F_x = -f11*xi_x
-        xi_y = v_y/V - yaw                F_y = -f22*xi_y - W*lambda/(2*a0)*y
-        F_z = -k_N*d_z
+def rolling_contact_force(p, omega: float, v_x: float, v_y: float, d_y: float, d_z: float,
+                          theta: float, psi: float, psi_rate: float,
+                          phi_rate: float) -> np.ndarray:
+    """Loads on the wheel from its contact on a coned tread ``(F_x, F_y, F_z, M_x, M_z,
+    T)``: the forces at the contact point [N], the moments about the track's ``x`` and
+    ``z`` axes and the torque about the axle (its ``x``, ``-y_t``) [N m].
+
+    The perturbation about the centred wheelset rolling at ``V = -omega*r0``, with
+    ``t = tan(delta0)``, ``c, s_d = cos, sin(delta0)``, ``s`` the side, ``N = W/2``,
+    ``a`` the contact offset (docs/hunting.md, "The contact on the cone")::
+
+        gap   g    = d_z - s t d_y                    (the rail meets the tread lower)
+        xi_x       = v_x/V - s lambda d_y / r0        (rolling radius r0 + s lambda d_y)
+        xi_y       = v_y/V - psi
+        xi_sp      = (c psi_rate + s s_d phi_rate)/V  (rotation rate about the normal)
+        M_n        = f23 xi_y - f33 xi_sp             (creep moment about the normal)
+        F_x = -f11 xi_x
+        F_y = -f22 xi_y - f23 xi_sp + s t k_N g - N theta
+        F_z = -k_N g - s t N theta
+        M_x = -N (d_y - r0 theta) - s t N (d_z + a theta)
+        M_z = c M_n - (G_psi/2 + s a t N) psi
+        T   = s s_d M_n
+
+    ``d_y - r0 theta`` and ``d_z + a theta`` are the wheel centre's lateral and
+    vertical displacements: the normal load's arm about it.  ``G_psi`` is
+    :attr:`RollingContactParameters.yaw_gravitational_stiffness`.
 
     Parameters
     ----------
@@ -512,26 +551,39 @@ def rolling_contact_force(p, omega: float, v_x: float, v_y: float, d_z: float, y
     v_x, v_y : float
         Velocity of the wheel's material at the contact point, track frame [m/s]
         (translation, rotation rates and torsion rate included).
-    d_z : float
-        Vertical displacement of the contact point [m].
-    y : float
-        Lateral displacement of the axle centreline at the wheel [m].
-    yaw : float
-        Yaw angle of the wheelset about ``z_t`` [rad].
+    d_y, d_z : float
+        Displacement of the wheel's material at the contact point [m].
+    theta, psi : float
+        The wheel's rotation about the track's ``x`` (tilt) and ``z`` (yaw) [rad].
+    psi_rate, phi_rate : float
+        The wheel's yaw rate and its torsion rate about the axle [rad/s].
 
     Examples
     --------
-    >>> p = RollingContactParameters(axle_load=0.0)
-    >>> rolling_contact_force(p, -100.0 / p.rolling_radius, 0.0, 0.0, 0.0, 0.0, 1e-3)
-    array([   -0., 10000.,    -0.])
+    A yaw of 1 mrad at 100 m/s, no gravity: the lateral creep force alone.
+
+    >>> p = RollingContactParameters(axle_load=0.0, yaw_gravitational_stiffness=0.0)
+    >>> v = -100.0 / p.rolling_radius
+    >>> rolling_contact_force(p, v, 0.0, 0.0, 0.0, 0.0, 0.0, 1e-3, 0.0, 0.0).round(6)
+    array([   -0., 10000.,    -0.,    -0.,    -0.,    -0.])
     """
     speed = travel_speed(omega, p.rolling_radius)
     if not speed > 0:
         raise ValueError(f"omega: the creep forces need forward travel, V = -omega*r0 > 0; "
                          f"found omega = {omega!r} rad/s")
-    xi_x = v_x / speed - p.side * p.conicity * y / p.rolling_radius
-    xi_y = v_y / speed - yaw
-    gravity = p.axle_load * p.conicity / (2.0 * p.semi_distance)
-    return np.array([-p.longitudinal_creep * xi_x,
-                     -p.lateral_creep * xi_y - gravity * y,
-                     -p.normal_stiffness * d_z])
+    s, r0, a = p.side, p.rolling_radius, p.contact_offset
+    t, c, s_d = math.tan(p.contact_angle), math.cos(p.contact_angle), math.sin(p.contact_angle)
+    load = 0.5 * p.axle_load
+    gap = d_z - s * t * d_y
+    xi_x = v_x / speed - s * p.conicity * d_y / r0
+    xi_y = v_y / speed - psi
+    xi_sp = (c * psi_rate + s * s_d * phi_rate) / speed
+    moment = p.spin_creep * xi_y - p.spin_moment_creep * xi_sp
+    return np.array([
+        -p.longitudinal_creep * xi_x,
+        -p.lateral_creep * xi_y - p.spin_creep * xi_sp + s * t * p.normal_stiffness * gap
+        - load * theta,
+        -p.normal_stiffness * gap - s * t * load * theta,
+        -load * (d_y - r0 * theta) - s * t * load * (d_z + a * theta),
+        c * moment - (0.5 * p.yaw_gravitational_stiffness + s * a * t * load) * psi,
+        s * s_d * moment])

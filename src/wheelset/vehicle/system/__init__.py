@@ -12,7 +12,7 @@ from .description import (CONTACT_MODELS, INTEGER_KEYS, WHEELSET, RollingGeometr
                           contact_element, load_description, parameter_bindings,
                           parse_description, recorded_outputs, rolling_geometry,
                           suspension_element)
-from .monolithic import monolithic_history
+from .monolithic import hunting_reference, monolithic_history
 from .run import (LATERAL, NANOSECONDS, YAW, History, extracted, run_fmpy, run_libcosim,
                   wheelset_motion, write_csv)
 from .ssp import (BACKENDS, NS, SSD, build_ssp, build_wheelset_fmu, fmu_folder,
@@ -21,7 +21,8 @@ from .ssp import (BACKENDS, NS, SSD, build_ssp, build_wheelset_fmu, fmu_folder,
 __all__ = ["BACKENDS", "CONTACT_MODELS", "History", "INTEGER_KEYS", "LATERAL",
            "NANOSECONDS", "NS", "RollingGeometry", "SSD", "SystemDescription",
            "SystemDescriptionError", "WHEELSET", "YAW", "build_ssp", "build_wheelset_fmu",
-           "connections", "contact_element", "extracted", "fmu_folder", "load_description",
+           "connections", "contact_element", "extracted", "fmu_folder", "hunting_reference",
+           "load_description",
            "monolithic_history", "parameter_bindings", "parse_description",
            "recorded_outputs", "reduced_model_of", "rolling_geometry", "run_fmpy",
            "run_libcosim", "ssd_xml", "suspension_element", "wheelset_motion", "write_csv"]

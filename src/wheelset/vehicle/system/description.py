@@ -13,10 +13,16 @@ Causality (who computes what):
   binding (held).
 - ``contact_{wheel}``: in ``d_y, d_z, v_y, v_z`` of its wheel's contact point; out
   ``F_y, F_z``, the force **on the wheel**.  With ``contact_model = "rolling"`` (the
-  rolling contact with linear creep forces, ``systems/hunting.toml``): in ``v_x, v_y,
-  d_z`` of its wheel's contact point, ``y`` = ``d_{bearing}_y`` of the journal on its
-  side (the lateral displacement of the axle centreline) and ``x_left``, ``x_right`` =
-  ``d_{bearing}_x`` of the two journals (the wheelset's yaw); out ``F_x, F_y, F_z``.
+  rolling contact on a coned tread with linear creep forces, ``systems/hunting.toml``):
+  in ``v_x, v_y, d_y, d_z`` of its wheel's contact point and the wheel's ``theta, psi,
+  psi_rate, phi_rate``; out ``F_x, F_y, F_z`` (to ``F_{wheel}_{x,y,z}``), ``M_x, M_z``
+  (to ``M_{wheel}_{x,z}``) and ``T`` (to ``T_{wheel}``).  ``[contact]`` may give
+  ``crown_radius``, the rail head's crown radius [m]: the creep coefficients and the
+  normal stiffness not given are then Kalker's and Hertz's for the ellipse under
+  ``axle_load/2`` (:func:`wheelset.vehicle.kalker.creep_coefficients`; ``f33`` stays
+  as given, default 0), as ``wheelset hunting --crown-radius`` computes them.  Not
+  given, ``contact_angle`` is ``arctan(conicity)`` and ``yaw_gravitational_stiffness``
+  is ``axle_load * r0 * tan(contact_angle)^2``.
 - ``suspension_{bearing}``: in ``d_, v_`` of its journal; out ``F_{x,y,z}``, the force
   **on the axle from the axle box**.
 
@@ -43,9 +49,9 @@ _TOP_KEYS = {"name", "model", "omega", "step", "stop_time", "contact_model", "co
 _CONTACT_KEYS = {f.name for f in dataclasses.fields(track.ContactParameters)} - {
     "rolling_radius"}
 #: The rolling contact's geometry, set from the model file.
-_ROLLING_GEOMETRY = ("rolling_radius", "semi_distance", "side", "journal_span")
-_ROLLING_KEYS = {f.name for f in dataclasses.fields(track.RollingContactParameters)} - set(
-    _ROLLING_GEOMETRY)
+_ROLLING_GEOMETRY = ("rolling_radius", "semi_distance", "contact_offset", "side")
+_ROLLING_KEYS = ({f.name for f in dataclasses.fields(track.RollingContactParameters)}
+                 - set(_ROLLING_GEOMETRY)) | {"crown_radius"}
 #: ``contact_model`` -> (component kind, parameter entries of ``[contact]``).
 CONTACT_MODELS = {"spring": ("contact", _CONTACT_KEYS),
                   "rolling": ("rolling_contact", _ROLLING_KEYS)}
@@ -183,9 +189,12 @@ def parse_description(data: dict, *, source: str = "<memory>",
         raise SystemDescriptionError(f"{source}: {len(problems)} problem(s) in the system "
                                      f"description:\n{listing}", tuple(problems))
     if contact_model == "rolling":
-        contact_params = {w: track.RollingContactParameters(**geometry[w].parameters,
-                                                            **values)
-                          for w, values in contacts.items()}
+        try:
+            contact_params = {w: track.RollingContactParameters(
+                **geometry[w].parameters, **_rolling_values(values, geometry[w]))
+                for w, values in contacts.items()}
+        except ValueError as exc:  # Hertz's or Kalker's range
+            raise SystemDescriptionError(f"{source}: contact: {exc}", (str(exc),)) from exc
     else:
         contact_params = {w: track.ContactParameters(
             rolling_radius=wheels[w].rolling_radius, **values) for w, values in contacts.items()}
@@ -205,18 +214,22 @@ class RollingGeometry:
     parameters : dict
         The :class:`wheelset.vehicle.track.RollingContactParameters` geometry entries:
         ``rolling_radius``, ``semi_distance`` (half the distance between the contact
-        points), ``side`` (+1 left, the wheel at the smaller axle ``x``; -1 right),
-        ``journal_span`` [m].
+        points), ``contact_offset`` [m] and ``side`` (+1 left, the wheel at the
+        smaller axle ``x``; -1 right).
     journal : str
-        The bearing on this wheel's side (its ``d_y`` is the wheel's ``y``).
+        The bearing on this wheel's side.
     left_journal, right_journal : str
-        The bearings at the smaller and the larger axle ``x`` (``x_left``, ``x_right``).
+        The bearings at the smaller and the larger axle ``x``.
+    journal_span : float
+        The distance between them [m] (the wheelset's yaw from their longitudinal
+        displacements).
     """
 
     parameters: dict
     journal: str
     left_journal: str
     right_journal: str
+    journal_span: float
 
 
 def rolling_geometry(model: Model) -> dict[str, RollingGeometry]:
@@ -232,9 +245,33 @@ def rolling_geometry(model: Model) -> dict[str, RollingGeometry]:
     for wheel, side, journal in zip(wheels, (1.0, -1.0), (left_b, right_b)):
         out[wheel.name] = RollingGeometry(
             parameters=dict(rolling_radius=wheel.rolling_radius, semi_distance=semi,
-                            side=side, journal_span=span),
-            journal=journal.name, left_journal=left_b.name, right_journal=right_b.name)
+                            contact_offset=wheel.contact_offset, side=side),
+            journal=journal.name, left_journal=left_b.name, right_journal=right_b.name,
+            journal_span=span)
     return out
+
+
+def _rolling_values(values: dict, geometry: RollingGeometry) -> dict:
+    """A rolling contact's ``[contact]`` entries with the derived ones filled in: the
+    creep coefficients from ``crown_radius``, the contact angle and the yaw
+    gravitational stiffness from the conicity (see the module's docstring)."""
+    values = dict(values)
+    crown = values.pop("crown_radius", None)
+    defaults = track.RollingContactParameters()
+    load = values.get("axle_load", defaults.axle_load)
+    r0 = geometry.parameters["rolling_radius"]
+    if crown is not None:
+        from ..kalker import creep_coefficients
+
+        found = creep_coefficients(0.5 * load, r0, crown)
+        for key, value in (("longitudinal_creep", found.f11), ("lateral_creep", found.f22),
+                           ("spin_creep", found.f23),
+                           ("normal_stiffness", found.hertz.normal_stiffness)):
+            values.setdefault(key, value)
+    angle = values.setdefault("contact_angle",
+                              math.atan(values.get("conicity", defaults.conicity)))
+    values.setdefault("yaw_gravitational_stiffness", load * r0 * math.tan(angle) ** 2)
+    return values
 
 
 def _tables(table, where: str, names: list | None, keys: set, problems: list) -> dict:
@@ -293,15 +330,15 @@ def connections(desc: SystemDescription) -> list[tuple[str, str, str, str]]:
     output to input."""
     out = []
     if desc.contact_model == "rolling":
-        geometry = rolling_geometry(desc.model)
         for wheel in desc.contacts:
-            c, g = contact_element(wheel), geometry[wheel]
-            out += [(WHEELSET, f"v_{wheel}_x", c, "v_x"), (WHEELSET, f"v_{wheel}_y", c, "v_y"),
-                    (WHEELSET, f"d_{wheel}_z", c, "d_z"),
-                    (WHEELSET, f"d_{g.journal}_y", c, "y"),
-                    (WHEELSET, f"d_{g.left_journal}_x", c, "x_left"),
-                    (WHEELSET, f"d_{g.right_journal}_x", c, "x_right")]
+            c = contact_element(wheel)
+            out += [(WHEELSET, f"{kind}_{wheel}_{axis}", c, f"{kind}_{axis}")
+                    for kind, axis in (("v", "x"), ("v", "y"), ("d", "y"), ("d", "z"))]
+            out += [(WHEELSET, f"{name}_{wheel}", c, name)
+                    for name in ("theta", "psi", "psi_rate", "phi_rate")]
             out += [(c, f"F_{axis}", WHEELSET, f"F_{wheel}_{axis}") for axis in TRACK_AXES]
+            out += [(c, f"M_{axis}", WHEELSET, f"M_{wheel}_{axis}") for axis in "xz"]
+            out += [(c, "T", WHEELSET, f"T_{wheel}")]
     for wheel in desc.contacts if desc.contact_model == "spring" else ():
         c = contact_element(wheel)
         for axis in "yz":

@@ -157,14 +157,15 @@ LATERAL, YAW = f"{WHEELSET}.lateral", f"{WHEELSET}.yaw"
 
 def wheelset_motion(desc: SystemDescription, history: History) -> History:
     """The wheelset's lateral displacement and yaw in a run of the rolling contact, from
-    the journals' outputs the rolling contact reads: hunting is their oscillation.
+    the journals' outputs: hunting is their oscillation.
 
     Returns
     -------
     History
         ``wheelset.lateral``: the mean of the journals' ``d_y`` [m], the axle
         centreline midway between them; ``wheelset.yaw``: ``(d_right_x - d_left_x) /
-        journal_span`` [rad], the rolling contact's yaw (about the track's z axis, up).
+        journal_span`` [rad], the yaw of the journals' chord (about the track's z axis,
+        up).
 
     Raises
     ------
@@ -174,10 +175,10 @@ def wheelset_motion(desc: SystemDescription, history: History) -> History:
     """
     if desc.contact_model != "rolling":
         raise ValueError(f"{desc.source}: contact_model {desc.contact_model!r}: the "
-                         "wheelset's yaw is read as the rolling contact reads it")
+                         "wheelset's lateral motion and yaw are a rolling wheelset's")
     g = next(iter(rolling_geometry(desc.model).values()))
     left, right = g.left_journal, g.right_journal
     lateral = 0.5 * (history[f"{WHEELSET}.d_{left}_y"] + history[f"{WHEELSET}.d_{right}_y"])
     yaw = (history[f"{WHEELSET}.d_{right}_x"] - history[f"{WHEELSET}.d_{left}_x"]) \
-        / g.parameters["journal_span"]
+        / g.journal_span
     return History(history.time, (LATERAL, YAW), np.column_stack([lateral, yaw]))
