@@ -1336,8 +1336,8 @@ def _(r):
     return "\n".join(lines)
 
 
-_RITZ = ("the free basis's augmentation count moves with round-off (46 to 48, 51 to 55 and "
-         "60 to 69 vectors seen)")
+_RITZ = ("the free basis's augmentation count moves with round-off (46 to 48, 51 to 56 and "
+         "60 to 74 vectors seen; the wheel-moment ports' static corrections added 1 to 5)")
 
 
 @figure("hunting-band-table", "hunting-convergence",

@@ -135,7 +135,8 @@ LONGEST_FIRST = ("test_native_fmu.py", "test_docs.py", "test_cli.py", "test_fmu.
                  "test_sweep.py", "test_system_command.py", "test_closed_loop.py",
                  "test_port_truth.py", "test_fmu_limits.py", "test_model_structure.py",
                  "test_reduction.py", "test_identities.py", "test_hunting.py",
-                 "test_hunting_cosim.py", "test_hunting_cone.py", "test_bogie.py")
+                 "test_hunting_cosim.py", "test_compliance_checker.py", "test_hunting_cone.py",
+                 "test_bogie.py")
 
 
 def pytest_collection_modifyitems(items):

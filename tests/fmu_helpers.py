@@ -78,14 +78,26 @@ def fmpy_command(fmu: Path, csv: Path, *options: str,
     # Times are sums of steps (round-off ~1e-13); a run cut short misses by a step (1e-3
     # relative at 1000 steps), so approx's relative 1e-6 tells them apart.
     assert float(last.split(",")[0]) == pytest.approx(stop), f"cut short at {last!r}"
-    teardown = _TEARDOWN_TRACE.search(done.stderr)
-    if (done.returncode in _ABORTS and teardown
-            and description.generationTool.startswith("PythonFMU")):
+    teardown = died_in_pythonfmu_teardown(done.returncode, done.stderr, fmu)
+    if teardown:
         warnings.warn(f"fmpy simulate aborted at interpreter shutdown (exit "
-                      f"{done.returncode}: {teardown[0]}) after writing its complete result")
+                      f"{done.returncode}: {teardown}) after writing its complete result")
     else:
         assert done.returncode == 0, done.stderr[-3000:]
     return done
+
+
+def died_in_pythonfmu_teardown(returncode: int, stderr: str, fmu: Path) -> str | None:
+    """glibc's message when a process that ran the pythonfmu FMU ``fmu`` was killed by
+    SIGABRT in the wrapper's exit-time destructors (README, "What a host needs"), else
+    None (another exit, or an FMU that is not pythonfmu's)."""
+    from fmpy import read_model_description
+
+    teardown = _TEARDOWN_TRACE.search(stderr)
+    if (returncode in _ABORTS and teardown
+            and read_model_description(str(fmu)).generationTool.startswith("PythonFMU")):
+        return teardown[0]
+    return None
 
 
 def once_per_session(tmp_path_factory, name: str, produce):

@@ -22,6 +22,8 @@ import numpy as np
 import pytest
 
 
+from native_helpers import SYSTEM_STEP, native_free_fmu  # noqa: F401
+
 from wheelset.vehicle import hunting, system, track
 from wheelset.fe.elements import DOFS_PER_NODE, PHI, PSI, THETA
 from wheelset.fe.ports import contact_kinematics
@@ -49,13 +51,15 @@ FIGURE_TIME = 0.03
 
 
 @pytest.fixture(scope="module")
-def package(tmp_path_factory):
-    """``(description, SSP package, its folder)``: the package built once (native
-    wheelset FMU for this machine)."""
+def package(tmp_path_factory, native_free_fmu):  # noqa: F811
+    """``(description, SSP package, its folder)``: the package built once (the session's
+    native wheelset FMU for this machine)."""
+    import shutil
+
     out = tmp_path_factory.mktemp("hunting_cosim")
     desc = system.load_description(DESCRIPTION)
-    fmu = system.build_wheelset_fmu(desc.model, out / "ru1sh_free.fmu", "native",
-                                    platforms=("linux64",), step=desc.step)
+    assert desc.step == SYSTEM_STEP  # the FMU's default step is the system's
+    fmu = Path(shutil.copy2(native_free_fmu, out / "ru1sh_free.fmu"))
     return desc, system.build_ssp(desc, out / "hunting.ssp", fmu, out), out
 
 

@@ -244,6 +244,50 @@ def test_free_variant_ports_and_name(free_reduction):
     assert not any(n.startswith("F_") for n in reduced.output_names)
 
 
+@pytest.mark.parametrize("speed", [-350.0, 0.0, 350.0], ids=["W=-350", "W=0", "W=350"])
+def test_free_variant_wheel_rotations_and_moments_are_the_full_models(model, free_reduction,
+                                                                      speed):
+    """The free variant's wheel ports ``M_{wheel}_{x,z}`` (in) and ``theta_``,
+    ``psi_{wheel}`` with their rates (out) against the full free finite-element model's
+    receptance written out here: a moment about the track's x axis (the axle's y) loads
+    the wheel node's theta, one about z (the axle's z) its psi, and the outputs read the
+    same DOFs and i*Omega times them, at 15 and 60 Hz (between the rigid-body motions and
+    the band), both wheels, at rest and spinning either way."""
+    from wheelset.fe.elements import DOFS_PER_NODE, PSI, THETA
+
+    reduced = free_reduction.reduced
+    matrices = assemble(model, supports="free")
+    fe = system_at(matrices, speed, damping_spec(model))
+    M, C, K = (a.toarray() for a in (fe.M, fe.C, fe.K))
+    wheels = [(d.name, node) for d, node in zip(model.disks, matrices.mesh.disk_nodes)
+              if d.is_wheel]
+    rows, inputs, outputs = [], [], []
+    for name, node in wheels:
+        for axis, dof in (("x", THETA), ("z", PSI)):
+            row = np.zeros(matrices.n_dof)
+            row[DOFS_PER_NODE * node + dof] = 1.0
+            rows.append(row)
+            inputs.append(f"M_{name}_{axis}")
+            outputs.append(f"{'theta' if axis == 'x' else 'psi'}_{name}")
+    R = np.array(rows)
+    i_in = [reduced.input_index(n) for n in inputs]
+    i_out = [reduced.output_index(n) for n in outputs]
+    i_rate = [reduced.output_index(n.replace("_", "_rate_", 1)) for n in outputs]
+    for f in (15.0, 60.0):
+        w = 2 * np.pi * f
+        full = R @ np.linalg.solve(K + 1j * w * C - w * w * M, R.T)
+        found = reduced.frequency_response(speed, [f])[0]
+        scale = np.abs(full).max()
+        # The band's truncation error at these frequencies: the report's response target
+        # is 1e-2; measured below 1e-4 of the largest receptance.
+        np.testing.assert_allclose(found[np.ix_(i_out, i_in)], full, rtol=0,
+                                   atol=1e-3 * scale)
+        np.testing.assert_allclose(found[np.ix_(i_rate, i_in)], 1j * w * full, rtol=0,
+                                   atol=1e-3 * w * scale)
+    assert [reduced.output_units[i] for i in i_out + i_rate] == ["rad"] * 4 + ["rad/s"] * 4
+    assert [reduced.input_units[i] for i in i_in] == ["N.m"] * 4
+
+
 @pytest.mark.parametrize("speed, zeros", [(0.0, 10), (350.0, 8)], ids=["W=0", "W=350"])
 def test_free_variant_rigid_body_zeros(free_reduction, speed, zeros):
     """Five rigid coordinates: a Jordan pair of zeros each at rest; spinning, the two
