@@ -102,6 +102,15 @@ def wheelset_of(package, omega):
 
 # ------------------------------------------------------------------ component FMUs
 
+def test_ssd_connectors_carry_the_fmus_units(package):
+    """Each connector of the package's SSD has its FMU variable's unit, defined in the
+    SSD as in the FMUs, and every connection joins equal units (ssp_checks)."""
+    from ssp_checks import assert_connectors_carry_the_fmus_units
+
+    assert assert_connectors_carry_the_fmus_units(package["ssp"]) == len(
+        system.connections(package["desc"]))
+
+
 def test_component_fmus_validate_with_unique_identifiers(package):
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu

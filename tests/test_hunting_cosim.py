@@ -158,6 +158,15 @@ def test_cosimulated_hunting_rate_is_the_monolithic_eigenvalue(runs, factor):
     assert 0.5 * expected < late / early < 2.0 * expected
 
 
+def test_ssd_connectors_carry_the_fmus_units(package):
+    """The hunting package's SSD: units as in its FMUs (the wheel moments, rotations and
+    torque among them), equal at both ends of every connection (ssp_checks)."""
+    from ssp_checks import assert_connectors_carry_the_fmus_units
+
+    desc, ssp, _ = package
+    assert assert_connectors_carry_the_fmus_units(ssp) == len(system.connections(desc))
+
+
 def test_component_fmus_validate_with_unique_identifiers(package):
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu

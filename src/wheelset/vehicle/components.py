@@ -116,10 +116,13 @@ COMPONENTS = {"contact": CONTACT, "rolling_contact": ROLLING_CONTACT,
               "suspension": SUSPENSION}
 
 #: Units beyond the wheelset FMU's, as SI base-unit exponents.
-_MORE_UNITS = {"m/s": {"m": 1, "s": -1}, "N/m": {"kg": 1, "s": -2},
+MORE_UNITS = {"m/s": {"m": 1, "s": -1}, "N/m": {"kg": 1, "s": -2},
                "N.m2": {"kg": 1, "m": 3, "s": -2}, "N.m/rad": {"kg": 1, "m": 2, "s": -2,
                                                              "rad": -1},
                "N.s/m": {"kg": 1, "s": -1}, "m.rad": {"m": 1, "rad": 1}, "1": {}}
+#: Every unit of the system's FMUs, as SI base-unit exponents (the FMUs'
+#: ``UnitDefinitions``, the SSD's ``ssd:Units``).
+UNIT_DEFINITIONS = {**BASE_UNITS, **MORE_UNITS}
 
 
 def _slave_path(name: str) -> Path:
@@ -148,7 +151,7 @@ def finish_model_description(xml: bytes, component: Component, step: float) -> b
             if sv.get("causality") == "output":
                 real.attrib.pop("start", None)
     outputs = [sv.get("name") for sv in variables if sv.get("causality") == "output"]
-    return finish_tail(root, index, component.units.values(), {**BASE_UNITS, **_MORE_UNITS},
+    return finish_tail(root, index, component.units.values(), UNIT_DEFINITIONS,
                        default_experiment(step),
                        {name: component.dependencies[name] for name in outputs}, "fixed")
 

@@ -32,9 +32,33 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
 
 
+def connector_units(desc: SystemDescription) -> dict[str, dict[str, str]]:
+    """Element -> {variable: unit} of every variable of the system's FMUs, as each FMU
+    declares it: the free wheelset's ports (:func:`wheelset.fe.ports.build_ports`) and
+    ``omega``, each component's :attr:`~wheelset.vehicle.components.Component.units`."""
+    from ...fe.assembly import build_mesh
+    from ...fe.ports import build_ports
+    from ..components import COMPONENTS
+
+    ports = build_ports(desc.model, build_mesh(desc.model), "free")
+    wheelset = {"omega": "rad/s",
+                **dict(zip(ports.input_names, ports.input_units)),
+                **dict(zip(ports.output_names, ports.output_units))}
+    contact = COMPONENTS[CONTACT_MODELS[desc.contact_model][0]].units
+    units = {WHEELSET: wheelset}
+    units.update({contact_element(w): contact for w in desc.contacts})
+    units.update({suspension_element(b): COMPONENTS["suspension"].units
+                  for b in desc.suspensions})
+    return units
+
+
 def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
     """``SystemStructure.ssd`` (SSP 1.0) of the closed loop; ``sources`` maps each
-    element to its FMU inside the package (``resources/...``)."""
+    element to its FMU inside the package (``resources/...``).  Every connector carries
+    its FMU variable's unit (:func:`connector_units`), defined in the SSD's
+    ``ssd:Units`` by its SI base-unit exponents, as in the FMUs."""
+    from ..components import UNIT_DEFINITIONS
+
     for prefix, uri in NS.items():
         ET.register_namespace(prefix, uri)
 
@@ -53,6 +77,8 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
         for n in names:
             connectors.setdefault(element, {})[n] = "output"
     bindings = parameter_bindings(desc)
+    units = connector_units(desc)
+    used = set()
     for element in [WHEELSET] + [contact_element(w) for w in desc.contacts] + \
             [suspension_element(b) for b in desc.suspensions]:
         comp = ET.SubElement(elements, q("ssd", "Component"), name=element,
@@ -60,7 +86,8 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
         conns = ET.SubElement(comp, q("ssd", "Connectors"))
         for name, kind in connectors.get(element, {}).items():
             c = ET.SubElement(conns, q("ssd", "Connector"), name=name, kind=kind)
-            ET.SubElement(c, q("ssc", "Real"))
+            ET.SubElement(c, q("ssc", "Real"), unit=units[element][name])
+            used.add(units[element][name])
         pbs = ET.SubElement(comp, q("ssd", "ParameterBindings"))
         values = ET.SubElement(ET.SubElement(pbs, q("ssd", "ParameterBinding")),
                                q("ssd", "ParameterValues"))
@@ -77,6 +104,11 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
     for start, sc, end, ec in links:
         ET.SubElement(conn_el, q("ssd", "Connection"), startElement=start, startConnector=sc,
                       endElement=end, endConnector=ec)
+    definitions = ET.SubElement(root, q("ssd", "Units"))
+    for name in sorted(used):
+        unit = ET.SubElement(definitions, q("ssc", "Unit"), name=name)
+        ET.SubElement(unit, q("ssc", "BaseUnit"),
+                      {k: str(v) for k, v in UNIT_DEFINITIONS[name].items()})
     ET.SubElement(root, q("ssd", "DefaultExperiment"), startTime="0.0",
                   stopTime=repr(desc.stop_time))
     ET.indent(root, "  ")
