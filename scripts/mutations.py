@@ -205,6 +205,19 @@ MUTATIONS = (
              ("tests/test_native_fmu.py::test_c_host_model_exchange_derivatives_are_the_state_equation",
               "tests/test_compliance_checker.py::test_wheelset_fmu_model_exchange_is_forward_"
               "euler_on_the_reduced_model")),
+    Mutation("directional-derivative-at-abs-omega", "src/wheelset/fmu/native/runtime/model.c",
+             "partial = instance->A0[i * N_STATES + j] + v->omega * instance->A1[i * N_STATES + j];",
+             "partial = instance->A0[i * N_STATES + j] + fabs(v->omega) * instance->A1[i * N_STATES + j];",
+             "the native Jacobian of the derivatives at |omega|",
+             ("tests/test_native_fmu.py::test_directional_derivatives_are_the_state_space_"
+              "matrices",)),
+    Mutation("directional-derivative-speed-column-sign",
+             "src/wheelset/fmu/native/runtime/model.c",
+             "partial += instance->A1[i * N_STATES + l] * v->x[l];",
+             "partial -= instance->A1[i * N_STATES + l] * v->x[l];",
+             "the native Jacobian's speed column with the wrong sign",
+             ("tests/test_native_fmu.py::test_directional_derivatives_are_the_state_space_"
+              "matrices",)),
     Mutation("table-beyond-minus-speed-max", "src/wheelset/reduction/stepping.py",
              "table = self.table(h) if abs(speed) <= self.speed_max else None",
              "table = self.table(h) if speed <= self.speed_max else None",

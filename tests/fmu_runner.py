@@ -425,8 +425,116 @@ def me_speed(job):
                 log=np.array(host.log, dtype=str))
 
 
+def _me_model(fmu, name="me"):
+    """A Model Exchange instance through fmpy's low-level interface, in continuous-time
+    mode; (model, value references by name, model description, logging host)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+
+    md = read_model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    model = FMU2Model(guid=md.guid, unzipDirectory=extract(fmu),
+                      modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
+    host = Slave.__new__(Slave)  # for its logger only
+    host.log = []
+    model.instantiate(callbacks=host._callbacks(), loggingOn=True)
+    model.setupExperiment(startTime=0.0)
+    model.enterInitializationMode()
+    model.exitInitializationMode()
+    model.enterContinuousTimeMode()
+    return model, vr, md, host
+
+
+def jacobian(job):
+    """At ``values`` (omega, inputs, states by name): the Jacobian of the derivatives and
+    the outputs with respect to the states, the inputs and omega, column by column from
+    ``fmi2GetDirectionalDerivative`` (seed 1) and by central differences of the FMU's own
+    ``fmi2GetDerivatives`` and outputs (steps ``relative_step`` times each known's size,
+    at least ``absolute_step``); then the status and message of a refused call (an
+    input as the unknown)."""
+    import ctypes
+
+    from fmpy.fmi1 import FMICallException
+
+    model, vr, md, host = _me_model(job["fmu"])
+    n = md.numberOfContinuousStates
+    states = [md.derivatives[i].variable.derivative.name for i in range(n)]
+    derivatives = [md.derivatives[i].variable.name for i in range(n)]
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+    knowns = states + inputs
+    unknowns = derivatives + outputs
+    values = {name: 0.0 for name in knowns}
+    values.update(job["values"])
+    model.setReal([vr[k] for k in values], list(values.values()))
+    dx = (ctypes.c_double * n)()
+
+    def evaluate():
+        model.getDerivatives(dx, n)
+        return np.concatenate([dx[:], model.getReal([vr[k] for k in outputs])])
+
+    exact = np.array([model.getDirectionalDerivative([vr[u] for u in unknowns], [vr[k]], [1.0])
+                      for k in knowns]).T
+    combined = np.array(model.getDirectionalDerivative(
+        [vr[u] for u in unknowns], [vr[k] for k in knowns], job["seed"]))
+    differences = np.empty_like(exact)
+    for column, name in enumerate(knowns):
+        step = max(job["relative_step"] * abs(values[name]), job["absolute_step"][
+            "state" if name in states else "omega" if name == "omega" else "input"])
+        model.setReal([vr[name]], [values[name] + step])
+        up = evaluate()
+        model.setReal([vr[name]], [values[name] - step])
+        down = evaluate()
+        model.setReal([vr[name]], [values[name]])
+        differences[:, column] = (up - down) / (2 * step)
+    try:
+        model.getDirectionalDerivative([vr[inputs[1]]], [vr[states[0]]], [1.0])
+        refused = "ok"
+    except FMICallException as exc:
+        refused = f"refused: {exc}"
+    model.terminate()
+    model.freeInstance()
+    return dict(exact=exact, differences=differences, combined=combined,
+                knowns=np.array(knowns), unknowns=np.array(unknowns),
+                refused=np.array(refused), log=np.array(host.log, dtype=str))
+
+
+def implicit_euler(job):
+    """A Model Exchange host with an implicit integrator: backward Euler steps of ``h``
+    with ``values`` held, each one Newton iteration from the FMU's own derivatives and
+    its Jacobian with respect to the states from ``fmi2GetDirectionalDerivative``
+    (exact for a linear model: the iteration lands on the implicit step).  The states
+    after every step."""
+    import ctypes
+
+    model, vr, md, _ = _me_model(job["fmu"])
+    n = md.numberOfContinuousStates
+    model.setReal([vr[k] for k in job["values"]], list(job["values"].values()))
+    state_refs = [md.derivatives[i].variable.derivative.valueReference for i in range(n)]
+    derivative_refs = [md.derivatives[i].variable.valueReference for i in range(n)]
+    x = (ctypes.c_double * n)()
+    dx = (ctypes.c_double * n)()
+    model.getContinuousStates(x, n)
+    h, t, rows = job["h"], 0.0, []
+    for _ in range(job["steps"]):
+        jac = np.array([model.getDirectionalDerivative(derivative_refs, [r], [1.0])
+                        for r in state_refs]).T
+        model.getDerivatives(dx, n)
+        step = np.linalg.solve(np.eye(n) - h * jac, h * np.array(dx[:]))
+        t += h
+        model.setTime(t)
+        x_new = np.array(x[:]) + step
+        x = (ctypes.c_double * n)(*x_new)
+        model.setContinuousStates(x, n)
+        model.completedIntegratorStep()
+        rows.append(x_new)
+    model.terminate()
+    model.freeInstance()
+    return dict(states=np.array(rows))
+
+
 SCENARIOS.update(simulate_me=simulate_me, set_status=set_status, until_refused=until_refused,
-                 me_speed=me_speed)
+                 me_speed=me_speed, jacobian=jacobian, implicit_euler=implicit_euler)
 
 
 if __name__ == "__main__":

@@ -215,6 +215,96 @@ def test_model_exchange_with_cvode_agrees_with_co_simulation(native_fmu, reduced
     assert relative(outputs_of(me, reduced_for_fmu), outputs_of(cs, reduced_for_fmu)).max() < 1e-6
 
 
+# ------------------------------------------------------------ directional derivatives
+
+def _jacobian_point(reduced, speed):
+    """A state (1e-6 m scale, alternating signs), forces and a speed to linearise at."""
+    n = reduced.n_states
+    x = 1e-6 * np.arange(1, n + 1) / n * np.where(np.arange(n) % 2, -1.0, 1.0)
+    values = {"omega": speed, **FORCE, **{f"x[{i + 1}]": float(v) for i, v in enumerate(x)}}
+    return x, values
+
+
+@pytest.mark.parametrize("speed", [-450.0, 0.0, 450.0])
+def test_directional_derivatives_are_the_state_space_matrices(native_fmu, reduced_for_fmu,
+                                                              tmp_path, speed):  # noqa: F811
+    """``fmi2GetDirectionalDerivative`` column by column, at a negative, zero and positive
+    speed: the derivatives' Jacobian is ``[A(omega) | B | A1 x]`` and the outputs'
+    ``[C | D | 0]``, from the reduced model in numpy; and it equals central differences
+    of the FMU's own derivatives and outputs to 1e-7."""
+    r = reduced_for_fmu
+    assert description(native_fmu).find("ModelExchange").get(
+        "providesDirectionalDerivative") == "true"
+    assert description(native_fmu).find("CoSimulation").get(
+        "providesDirectionalDerivative") == "true"
+    x, values = _jacobian_point(r, speed)
+    seed = np.linspace(-1.0, 1.0, r.n_states + r.n_inputs + 1).tolist()
+    got = run_scenario(dict(scenario="jacobian", fmu=str(native_fmu), values=values,
+                            seed=seed, relative_step=1e-3,
+                            absolute_step=dict(state=1e-9, input=1.0, omega=1.0)), tmp_path)
+    n, m = r.n_states, r.n_inputs
+    knowns = list(got["knowns"])
+    assert knowns == [f"x[{i}]" for i in range(1, n + 1)] + ["omega", *r.input_names]
+    columns = np.r_[np.arange(n), n + 1 + np.arange(m), n]  # states, forces, omega
+    exact = got["exact"][:, columns]
+    expected = np.block([[r.A(speed), r.B, (r.A1 @ x)[:, None]],
+                         [r.C, r.D, np.zeros((r.C.shape[0], 1))]])
+    # The entries are the model's doubles; A0 + omega A1 and the speed column (a sum of n
+    # products) carry the round-off of those operations: 1e-13 of each row's largest
+    # (measured: 2e-25; a row that is zero must be zero).
+    scale = np.abs(expected).max(axis=1, keepdims=True)
+    assert np.all(np.abs(exact - expected) <= 1e-13 * scale + 1e-300)
+    # The model is linear in x, u and omega: central differences have no truncation
+    # error, only the round-off of a difference of derivatives (|A x| eps / step), far
+    # below 1e-7 of each row's largest entry (measured: 2.5e-10).
+    differences = got["differences"][:, columns]
+    assert np.all(np.abs(differences - expected) <= 1e-7 * scale)
+    # Several knowns at once: the seed's combination of the columns.
+    combined = got["exact"] @ np.array(seed)
+    np.testing.assert_allclose(got["combined"], combined, rtol=0,
+                               atol=1e-12 * np.abs(got["exact"]).max() * len(seed))
+    assert str(got["refused"]).startswith("refused")
+    assert any("expected an output or a state derivative" in line for line in got["log"])
+
+
+def test_an_implicit_integrator_takes_steps_forward_euler_cannot(native_fmu, reduced_for_fmu,
+                                                                tmp_path):  # noqa: F811
+    """A Model Exchange host with backward Euler (one Newton step on the FMU's derivatives
+    with its Jacobian from ``fmi2GetDirectionalDerivative``), at 50 times forward Euler's
+    stable step: it follows backward Euler on the reduced model, where forward Euler at
+    that step grows without bound."""
+    from wheelset.fmu import euler_limit
+
+    r = reduced_for_fmu
+    speed = -350.0
+    h = 50 * euler_limit(r).step
+    steps = 200
+    got = run_scenario(dict(scenario="implicit_euler", fmu=str(native_fmu),
+                            values={"omega": speed, **FORCE}, h=h, steps=steps), tmp_path)
+    u = np.array([FORCE.get(name, 0.0) for name in r.input_names])
+    A = r.A(speed)
+    step = np.eye(r.n_states) - h * A
+    x, rows = np.zeros(r.n_states), []
+    for _ in range(steps):
+        x = np.linalg.solve(step, x + h * r.B @ u)
+        rows.append(x)
+    expected = np.array(rows)
+    # Each step is one backward-stable solve with I - h A, here and in the host (the
+    # host's Jacobian equals A to round-off, see the test above).  As a matrix I - h A is
+    # ill-conditioned (4e11: the stiff static-correction pseudo-modes, h |lambda| >> 1),
+    # but those directions are contracted by every step, so round-off does not grow:
+    # measured 1.3e-11 of the displacements' peak and 2.4e-12 of the rates', in 200
+    # steps; 1e-9 of each block's peak leaves room for any LAPACK.
+    k = r.n_states // 2
+    for block in (slice(0, k), slice(k, None)):
+        peak = np.abs(expected[:, block]).max()
+        assert peak > 0
+        np.testing.assert_allclose(got["states"][:, block], expected[:, block], rtol=0,
+                                   atol=1e-9 * peak)
+    # Forward Euler at this step: amplification beyond 1 for some mode.
+    assert np.abs(1 + h * np.linalg.eigvals(A)).max() > 1.5
+
+
 def test_state_restore_gives_the_identical_trajectory_and_reset_restarts(native_fmu,
                                                                          tmp_path):
     job = dict(scenario="state", fmu=str(native_fmu), h=H, steps=100,
@@ -403,14 +493,16 @@ def test_c_host_loads_two_instances_steps_restores_and_frees(c_host, native_dir)
 def test_c_host_model_exchange_derivatives_are_the_state_equation(c_host, native_dir,
                                                                   reduced_for_fmu, speed):
     """``fmi2GetDerivatives`` called from C at a negative and a positive speed, for the
-    host's state and forces, against ``A(omega) x + B u`` from the reduced model."""
+    host's state and forces, against ``A(omega) x + B u`` from the reduced model; and
+    ``fmi2GetDirectionalDerivative`` of the derivatives along that state and those forces,
+    the same product for a linear model."""
     r = reduced_for_fmu
-    library = native_dir / "binaries" / "linux64" / "WheelsetRu1sh.so"
-    done = subprocess.run([str(c_host), str(library), _guid(native_dir), "derivatives",
-                           repr(speed), str(r.n_states)],
+    done = subprocess.run(_derivatives_command(c_host, native_dir, speed, r.n_states),
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    found = np.array([float(line) for line in done.stdout.split()])
+    printed = np.array([float(line) for line in done.stdout.split()])
+    found, directional = printed[:r.n_states], printed[r.n_states:]
+    assert len(directional) == r.n_states
     x = 1e-6 * np.arange(1, r.n_states + 1) * np.where(np.arange(r.n_states) % 2, -1.0, 1.0)
     u = np.zeros(r.n_inputs)
     u[:6] = 1e3 * np.arange(1, 7)  # the host's six forces (value references 1 to 6)
@@ -419,15 +511,32 @@ def test_c_host_model_exchange_derivatives_are_the_state_equation(c_host, native
     expected = r.A(speed) @ x + r.B @ u
     # One matrix-vector product summed in another order: round-off of the largest term.
     np.testing.assert_allclose(found, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    np.testing.assert_allclose(directional, expected, rtol=0,
+                               atol=1e-12 * np.abs(expected).max())
 
 
-def test_c_host_runs_clean_under_valgrind(c_host, native_dir):
+def _derivatives_command(c_host, native_dir, speed, n_states):
+    """The C host's ``derivatives`` mode, with the states' and derivatives' first value
+    references read from the model description."""
+    root = ET.parse(native_dir / "modelDescription.xml").getroot()
+    refs = {sv.get("name"): sv.get("valueReference") for sv in root.find("ModelVariables")}
+    library = native_dir / "binaries" / "linux64" / "WheelsetRu1sh.so"
+    return [str(c_host), str(library), _guid(native_dir), "derivatives", repr(speed),
+            str(n_states), refs["x[1]"], refs["der(x[1])"]]
+
+
+@pytest.mark.parametrize("mode", ["check", "derivatives"])
+def test_c_host_runs_clean_under_valgrind(c_host, native_dir, reduced_for_fmu,
+                                          mode):  # noqa: F811
+    """Both modes of the C host (Co-Simulation with states and reset; Model Exchange with
+    derivatives and directional derivatives) under valgrind: no error, no leak."""
     valgrind = shutil.which("valgrind")
     assert valgrind, "valgrind is not installed (.ci/run installs it: apt-get install valgrind)"
     library = native_dir / "binaries" / "linux64" / "WheelsetRu1sh.so"
+    command = ([str(c_host), str(library), _guid(native_dir), "check"] if mode == "check"
+               else _derivatives_command(c_host, native_dir, -450.0, reduced_for_fmu.n_states))
     done = subprocess.run([valgrind, "--error-exitcode=3", "--leak-check=full",
-                           "--errors-for-leak-kinds=all", "--show-leak-kinds=all",
-                           str(c_host), str(library), _guid(native_dir), "check"],
+                           "--errors-for-leak-kinds=all", "--show-leak-kinds=all", *command],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-4000:]
     assert "ERROR SUMMARY: 0 errors" in done.stderr

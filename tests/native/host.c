@@ -6,10 +6,13 @@
  *                                 step, reset, free; exit 0 when all holds
  *     host LIBRARY GUID bench N   time N steps at constant speed and N in a run-up;
  *                                 prints "constant_us=... runup_us=..." per step
- *     host LIBRARY GUID derivatives OMEGA NX
+ *     host LIBRARY GUID derivatives OMEGA NX VR_X VR_DX
  *                                 Model Exchange: states x[i] = 1e-6 (i + 1) (-1)^i,
  *                                 forces 1e3 (j + 1), omega OMEGA; prints the NX
- *                                 derivatives one per line (%.17g)
+ *                                 derivatives one per line (%.17g), then the NX
+ *                                 directional derivatives of the derivatives along
+ *                                 (x, forces) (the states' value references from VR_X,
+ *                                 the derivatives' from VR_DX)
  *
  * Value references (those of the model description): 0 omega, 1.. the forces, then the
  * outputs; VR_OUTPUT0 and the counts come from the command line's model (see below).
@@ -56,6 +59,7 @@ typedef struct {
     fmi2EnterContinuousTimeModeTYPE *enter_continuous;
     fmi2SetContinuousStatesTYPE *set_states;
     fmi2GetDerivativesTYPE *get_derivatives;
+    fmi2GetDirectionalDerivativeTYPE *get_directional_derivative;
 } ModelExchangeApi;
 
 static int failures = 0;
@@ -239,7 +243,8 @@ static int bench(const Api *api, const char *guid, const fmi2CallbackFunctions *
 
 /* The derivatives of Model Exchange at omega for a known state and known forces. */
 static int derivatives(const Api *api, const ModelExchangeApi *me, const char *guid,
-                       const fmi2CallbackFunctions *cb, double omega, int nx) {
+                       const fmi2CallbackFunctions *cb, double omega, int nx,
+                       fmi2ValueReference vr_x, fmi2ValueReference vr_dx) {
     fmi2Component c = api->instantiate("me", fmi2ModelExchange, guid, "", cb, fmi2False,
                                        fmi2False);
     if (c == NULL) {
@@ -264,16 +269,38 @@ static int derivatives(const Api *api, const ModelExchangeApi *me, const char *g
     EXPECT(me->set_states(c, x, (size_t)nx) == fmi2OK, "set states");
     EXPECT(me->get_derivatives(c, dx, (size_t)nx) == fmi2OK, "get derivatives");
     for (int i = 0; i < nx; i++) printf("%.17g\n", dx[i]);
+    /* The model is linear: its Jacobian along (x, u) is A x + B u again. */
+    const size_t n_known = (size_t)nx + N_INPUTS;
+    fmi2ValueReference *unknown = malloc(sizeof(fmi2ValueReference) * (size_t)nx);
+    fmi2ValueReference *known = malloc(sizeof(fmi2ValueReference) * n_known);
+    double *seed = malloc(sizeof(double) * n_known);
+    for (int i = 0; i < nx; i++) {
+        unknown[i] = vr_dx + (fmi2ValueReference)i;
+        known[i] = vr_x + (fmi2ValueReference)i;
+        seed[i] = x[i];
+    }
+    for (int j = 0; j < N_INPUTS; j++) {
+        known[nx + j] = vr[1 + j];
+        seed[nx + j] = value[1 + j];
+    }
+    EXPECT(me->get_directional_derivative(c, unknown, (size_t)nx, known, n_known, seed, dx) ==
+               fmi2OK,
+           "get directional derivatives");
+    for (int i = 0; i < nx; i++) printf("%.17g\n", dx[i]);
     api->terminate(c);
     api->free_instance(c);
     free(x);
     free(dx);
+    free(unknown);
+    free(known);
+    free(seed);
     return failures == 0 ? 0 : 1;
 }
 
 int main(int argc, char **argv) {
     if (argc < 4) {
-        fprintf(stderr, "usage: %s LIBRARY GUID check | bench N | derivatives OMEGA NX\n",
+        fprintf(stderr,
+                "usage: %s LIBRARY GUID check | bench N | derivatives OMEGA NX VR_X VR_DX\n",
                 argv[0]);
         return 2;
     }
@@ -294,11 +321,14 @@ int main(int argc, char **argv) {
     };
     const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     int result;
-    if (strcmp(argv[3], "derivatives") == 0 && argc == 6) {
+    if (strcmp(argv[3], "derivatives") == 0 && argc == 8) {
         const ModelExchangeApi me = {load(library, "fmi2EnterContinuousTimeMode"),
                                      load(library, "fmi2SetContinuousStates"),
-                                     load(library, "fmi2GetDerivatives")};
-        result = derivatives(&api, &me, argv[2], &callbacks, atof(argv[4]), atoi(argv[5]));
+                                     load(library, "fmi2GetDerivatives"),
+                                     load(library, "fmi2GetDirectionalDerivative")};
+        result = derivatives(&api, &me, argv[2], &callbacks, atof(argv[4]), atoi(argv[5]),
+                             (fmi2ValueReference)atoi(argv[6]),
+                             (fmi2ValueReference)atoi(argv[7]));
     } else if (strcmp(argv[3], "bench") == 0) {
         result = bench(&api, argv[2], &callbacks, argc > 4 ? atoi(argv[4]) : 20000);
     } else {

@@ -198,7 +198,7 @@ def model_description(reduced: ReducedModel, identifier: str, guid: str, step: f
     common = dict(modelIdentifier=identifier, needsExecutionTool="false",
                   canBeInstantiatedOnlyOncePerProcess="false",
                   canNotUseMemoryManagementFunctions="false", canGetAndSetFMUstate="true",
-                  canSerializeFMUstate="true", providesDirectionalDerivative="false")
+                  canSerializeFMUstate="true", providesDirectionalDerivative="true")
     me = ET.SubElement(root, "ModelExchange", dict(common, completedIntegratorStepNotNeeded="false"))
     cs = ET.SubElement(root, "CoSimulation", dict(
         common, canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",

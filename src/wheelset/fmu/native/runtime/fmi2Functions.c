@@ -323,16 +323,19 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[],
                                         size_t nKnown, const fmi2Real dvKnown[],
                                         fmi2Real dvUnknown[]) {
-    (void)vUnknown_ref;
-    (void)nUnknown;
-    (void)vKnown_ref;
-    (void)nKnown;
-    (void)dvKnown;
-    (void)dvUnknown;
-    CHECK("fmi2GetDirectionalDerivative", ANY_STATE);
-    log_message(&instance->host, fmi2Error, "logStatusError",
-                "fmi2GetDirectionalDerivative: not provided by this FMU");
-    return fmi2Error;
+    CHECK("fmi2GetDirectionalDerivative", READABLE);
+    if (nUnknown == 0) return fmi2OK;
+    if (!not_null(instance, "fmi2GetDirectionalDerivative", vUnknown_ref, "vUnknown_ref") ||
+        !not_null(instance, "fmi2GetDirectionalDerivative", dvUnknown, "dvUnknown") ||
+        (nKnown > 0 &&
+         (!not_null(instance, "fmi2GetDirectionalDerivative", vKnown_ref, "vKnown_ref") ||
+          !not_null(instance, "fmi2GetDirectionalDerivative", dvKnown, "dvKnown"))))
+        return fmi2Error;
+    for (size_t i = 0; i < nUnknown; i++)
+        if (model_directional_derivative(instance, vUnknown_ref[i], vKnown_ref, nKnown, dvKnown,
+                                         &dvUnknown[i]) != fmi2OK)
+            return fmi2Error;
+    return fmi2OK;
 }
 
 /* ------------------------------------------------------------------ Model Exchange */

@@ -338,6 +338,76 @@ fmi2Status model_derivatives(ModelInstance *instance, fmi2Real *dx) {
     return fmi2OK;
 }
 
+/* Which known a value reference is: a state, an input or the speed; -1 otherwise. */
+enum { KNOWN_STATE, KNOWN_INPUT, KNOWN_OMEGA };
+static int known_kind(fmi2ValueReference vr, int *index) {
+    if (vr >= VR_STATES && vr < VR_STATES + N_STATES) {
+        *index = (int)(vr - VR_STATES);
+        return KNOWN_STATE;
+    }
+    if (vr >= VR_INPUTS && vr < VR_INPUTS + N_INPUTS) {
+        *index = (int)(vr - VR_INPUTS);
+        return KNOWN_INPUT;
+    }
+    if (vr == VR_OMEGA) {
+        *index = 0;
+        return KNOWN_OMEGA;
+    }
+    return -1;
+}
+
+/* The exact Jacobian of x' = (A0 + omega A1) x + B u, y = C x + D u at the current
+ * values, applied to a seed: dv = sum_k d(unknown)/d(known_k) seed_k.  The partials are
+ * the matrices' entries, and d(x')/d(omega) = A1 x (the outputs do not depend on the
+ * speed). */
+fmi2Status model_directional_derivative(ModelInstance *instance, fmi2ValueReference unknown,
+                                        const fmi2ValueReference known[], size_t n_known,
+                                        const fmi2Real seed[], fmi2Real *value) {
+    use_damping(instance);
+    const ModelValues *v = &instance->values;
+    const bool derivative = unknown >= VR_DERIVATIVES && unknown < VR_DERIVATIVES + N_STATES;
+    const bool output = unknown >= VR_OUTPUTS && unknown < VR_OUTPUTS + N_OUTPUTS;
+    if (!derivative && !output) {
+        log_message(&instance->host, fmi2Error, "logStatusError",
+                    "fmi2GetDirectionalDerivative: unknown %s (value reference %u): expected "
+                    "an output or a state derivative",
+                    unknown < N_VARIABLES ? VARIABLE_NAMES[unknown] : "?", (unsigned)unknown);
+        return fmi2Error;
+    }
+    const int i = (int)(unknown - (derivative ? VR_DERIVATIVES : VR_OUTPUTS));
+    double sum = 0.0;
+    for (size_t k = 0; k < n_known; k++) {
+        int j;
+        const int kind = known_kind(known[k], &j);
+        double partial;
+        if (kind < 0) {
+            log_message(&instance->host, fmi2Error, "logStatusError",
+                        "fmi2GetDirectionalDerivative: known %s (value reference %u): "
+                        "expected a state, an input or omega",
+                        known[k] < N_VARIABLES ? VARIABLE_NAMES[known[k]] : "?",
+                        (unsigned)known[k]);
+            return fmi2Error;
+        }
+        if (derivative && kind == KNOWN_STATE) {
+            partial = instance->A0[i * N_STATES + j] + v->omega * instance->A1[i * N_STATES + j];
+        } else if (derivative && kind == KNOWN_INPUT) {
+            partial = B[i * N_INPUTS + j];
+        } else if (derivative) {
+            partial = 0.0;
+            for (int l = 0; l < N_STATES; l++) partial += instance->A1[i * N_STATES + l] * v->x[l];
+        } else if (kind == KNOWN_STATE) {
+            partial = instance->CT[j * N_OUTPUTS + i];
+        } else if (kind == KNOWN_INPUT) {
+            partial = instance->DT[j * N_OUTPUTS + i];
+        } else {
+            partial = 0.0;
+        }
+        sum += partial * seed[k];
+    }
+    *value = sum;
+    return fmi2OK;
+}
+
 fmi2Status model_get_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Real *value) {
     ModelValues *v = &instance->values;
     if (vr == VR_OMEGA) {

@@ -109,6 +109,11 @@ fmi2Status model_set_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
 fmi2Status model_exit_initialization(ModelInstance *instance);
 fmi2Status model_do_step(ModelInstance *instance, fmi2Real h);
 fmi2Status model_derivatives(ModelInstance *instance, fmi2Real *dx); /* fmi2Error: not finite */
+/* d(unknown) = sum_k d(unknown)/d(known_k) seed_k: unknown an output or a derivative,
+ * knowns states, inputs or omega (fmi2Error and a message otherwise). */
+fmi2Status model_directional_derivative(ModelInstance *instance, fmi2ValueReference unknown,
+                                        const fmi2ValueReference known[], size_t n_known,
+                                        const fmi2Real seed[], fmi2Real *value);
 void model_values_changed(ModelInstance *instance); /* after a state was restored */
 void model_check_speed(ModelInstance *instance);    /* Model Exchange: speed warnings */
 
