@@ -66,3 +66,32 @@ def assert_connectors_carry_the_fmus_units(ssp: Path) -> int:
         assert start == end, (c.attrib, start, end)
         count += 1
     return count
+
+
+def without_initial_dependencies(ssp: Path, out: Path, element: str = "wheelset") -> Path:
+    """A copy of the package ``ssp`` at ``out`` whose ``element``'s FMU lists its
+    ``InitialUnknowns`` without ``dependencies`` (which FMI 2.0 reads as "depends on every
+    known", inputs included): the FMU as it was before its dependencies were declared."""
+    import io
+    import re
+
+    with zipfile.ZipFile(ssp) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+        source = next(c.get("source") for c in root.iter(f"{{{SSD_NS['ssd']}}}Component")
+                      if c.get("name") == element)
+        with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as copy:
+            for item in z.infolist():
+                data = z.read(item.filename)
+                if item.filename == source:
+                    fmu, changed = zipfile.ZipFile(io.BytesIO(data)), io.BytesIO()
+                    with zipfile.ZipFile(changed, "w", zipfile.ZIP_DEFLATED) as target:
+                        for entry in fmu.infolist():
+                            content = fmu.read(entry.filename)
+                            if entry.filename == "modelDescription.xml":
+                                head, tail = content.decode().split("<InitialUnknowns>")
+                                tail = re.sub(r' dependencies(Kind)?="[^"]*"', "", tail)
+                                content = (head + "<InitialUnknowns>" + tail).encode()
+                            target.writestr(entry, content)
+                    data = changed.getvalue()
+                copy.writestr(item, data)
+    return out

@@ -2,7 +2,8 @@
 file, the runner writes the result arrays and ends with ``os._exit``.
 
 Jobs: ``component`` (one component FMU alone in ``fmpy.simulate_fmu`` with constant
-inputs), ``libcosim`` and ``fmpy`` (the SSP package by each master).  A run's system is
+inputs), ``libcosim`` and ``fmpy`` (the SSP package by each master), ``ecos`` (the
+package or one FMU in ecos's engine).  A run's system is
 the description file with the job's overrides: ``omega``, ``step``, ``stop_time`` and,
 with ``"pulse": true``, the pulse test of :mod:`wheelset.vehicle.coupling_study`.
 """
@@ -49,8 +50,37 @@ def run(job, master):
             "names": np.array(history.names)}
 
 
+def ecos(job):
+    """The SSP package ``job["ssp"]`` (its parameter set ``job["parameter_set"]``
+    applied), or the FMU ``job["fmu"]`` alone as instance ``wheelset`` with the constant
+    ``job["inputs"]``, in ecos's engine (ecospy): ``job["steps"]`` steps of
+    ``job["step"]``, the variables ``job["names"]`` (``element.variable``) read at the
+    start and after each step."""
+    from ecospy import EcosSimulation, EcosSimulationStructure
+
+    if "ssp" in job:
+        sim = EcosSimulation(ssp_path=job["ssp"], step_size=job["step"])
+    else:
+        structure = EcosSimulationStructure()
+        structure.add_model("wheelset", job["fmu"])
+        sim = EcosSimulation(structure=structure, step_size=job["step"])
+    sim.init(parameter_set=job.get("parameter_set"))
+    for name, value in job.get("inputs", {}).items():
+        sim.set_real(f"wheelset::{name}", value)
+    identifiers = [name.replace(".", "::", 1) for name in job["names"]]
+    times, rows = [sim.get_time()], [[sim.get_real(i) for i in identifiers]]
+    for _ in range(job["steps"]):
+        sim.step()
+        times.append(sim.get_time())
+        rows.append([sim.get_real(i) for i in identifiers])
+    sim.terminate()
+    sim.free()
+    return {"time": np.array(times), "values": np.array(rows),
+            "names": np.array(job["names"])}
+
+
 SCENARIOS = dict(component=component, libcosim=lambda job: run(job, "libcosim"),
-                 fmpy=lambda job: run(job, "fmpy"))
+                 fmpy=lambda job: run(job, "fmpy"), ecos=ecos)
 
 
 def main(job_file, result_file):

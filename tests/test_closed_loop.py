@@ -225,6 +225,80 @@ def test_plumbing(package, runs, master, initial):
     assert worst_column_error(history, other)[0] > 1e-6
 
 
+#: Length of OMSimulator's run of the package [s]: 2000 steps.
+OMS_TIME = 0.02
+
+
+def test_omsimulator_runs_the_package_with_no_algebraic_loop(package, tmp_path):
+    """OMSimulator, a third-party SSP host, imports the package (its fixed-step master
+    from the SSD's annotation, every parameter binding) and finds no algebraic loop
+    between the FMUs: the wheelset's outputs depend on its states alone, at
+    initialization too.  Its every recorded output equals, to 1e-9 relative to its peak,
+    the discrete-time system its master implies: values passed in the dependencies'
+    order (the forces at each point from the wheelset's outputs at that point), the rail's
+    force from t = 0 (libcosim's order differs well above that).  A copy whose wheelset
+    FMU declares no initial dependencies shows OMSimulator's loop message."""
+    from ssp_checks import without_initial_dependencies
+    from third_party import ALGEBRAIC_LOOP, run_omsimulator
+
+    desc = dataclasses.replace(package["desc"], stop_time=OMS_TIME)
+    result = tmp_path / "omsimulator.csv"
+    contact_fmu = package["dir"] / "wheel_rail_contact.fmu"
+    run = run_omsimulator([f"--stopTime={OMS_TIME!r}", f"--resultFile={result}",
+                           str(package["ssp"])], tmp_path, result,
+                          f"{desc.name}.{desc.name}.", pythonfmu=contact_fmu)
+    assert ALGEBRAIC_LOOP not in run.log, run.log[-3000:]
+    assert np.all(run["wheelset.omega"] == desc.omega)  # the wheelset's binding
+    wheelset = wheelset_of(package, desc.omega)
+    implied = coupling_study.implied_history(wheelset, desc, order="sorted")
+    n = len(implied.time)
+    assert np.allclose(run.time[1:n + 1], implied.time, rtol=1e-9)
+    history = History(implied.time, implied.names,
+                      np.column_stack([run[name][1:n + 1] for name in implied.names]))
+    err, where = worst_column_error(history, implied)
+    print(f"\nOMSimulator: largest difference from the implied system {err:.2e} ({where})")
+    # As the plumbing test: the wheelset's table steps against exact ones, 2000 of them,
+    # and 12 significant digits in the result file (measured 1.4e-11).
+    assert err < 1e-9, where
+    jacobi = coupling_study.implied_history(wheelset, desc, order="jacobi")
+    assert worst_column_error(history, jacobi)[0] > 1e-6
+    looped = without_initial_dependencies(package["ssp"], tmp_path / "looped.ssp")
+    short = run_omsimulator(["--stopTime=0.001", f"--resultFile={tmp_path / 'looped.csv'}",
+                             str(looped)], tmp_path / "looped", tmp_path / "looped.csv",
+                            f"{desc.name}.{desc.name}.", pythonfmu=contact_fmu)
+    assert ALGEBRAIC_LOOP in short.log
+
+
+def test_ecos_runs_the_package_with_every_binding(package):
+    """ecos (ecospy), a third-party co-simulation engine, runs the package with its one
+    named parameter set (every element's bindings carry the system's name, so
+    ``--parameterSet closed_loop`` applies them all): the wheelset's every recorded
+    output and the rails equal, to 1e-9 of each one's peak, the discrete-time system of
+    a Jacobi master with the rail's force from t = 0, libcosim's (measured 1.3e-11).
+    ecos reads a component's outputs after it has passed the new values on, so the
+    forces it reports are the laws at the inputs of the next step: the wheelset's motion
+    shows the forces it received."""
+    from third_party import require_ecos
+
+    require_ecos()
+    desc = dataclasses.replace(package["desc"], stop_time=OMS_TIME)
+    wheelset = wheelset_of(package, desc.omega)
+    implied = coupling_study.implied_history(wheelset, desc)
+    names = [n for n in implied.names if n.startswith("wheelset.") or
+             n.endswith((".r_y", ".r_z"))]
+    result = run_job(dict(scenario="ecos", ssp=str(package["ssp"]), step=desc.step,
+                          steps=len(implied.time), parameter_set=desc.name,
+                          names=names + ["wheelset.omega"]), package["jobs"])
+    np.testing.assert_allclose(result["time"][1:], implied.time, rtol=1e-9)
+    assert np.all(result["values"][:, -1] == desc.omega)  # the wheelset's binding
+    run = History(implied.time, tuple(names), result["values"][1:, :-1])
+    reference = History(implied.time, tuple(names),
+                        np.column_stack([implied[n] for n in names]))
+    err, where = worst_column_error(run, reference)
+    print(f"\necos: largest difference from the implied system {err:.2e} ({where})")
+    assert err < 1e-9, where  # as the plumbing test
+
+
 # ------------------------------------------------------------------ against the FE loop
 
 #: Columns compared with the monolithic loop: wheel displacements, contact and journal

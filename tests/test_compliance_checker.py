@@ -25,9 +25,7 @@ instead.
 
 from __future__ import annotations
 
-import os
 import subprocess
-import sysconfig
 from pathlib import Path
 
 import numpy as np
@@ -35,11 +33,8 @@ import pytest
 from fmu_helpers import (built_fmu, died_in_pythonfmu_teardown,  # noqa: F401
                          fresh_clone_builds, reduced_for_fmu, run_scenario)
 from native_helpers import native_build, native_free_fmu, native_fmu  # noqa: F401
+from third_party import CHECKER, ROOT, host_environment, require_host
 
-ROOT = Path(__file__).resolve().parents[1]
-#: The third-party hosts' folder: ``WHEELSET_FMI_TOOLS``, or beside the project.
-TOOLS = Path(os.environ.get("WHEELSET_FMI_TOOLS", ROOT.parent / "shared" / "tools"))
-CHECKER = TOOLS / "fmuCheck.linux64"
 #: Communication step of the Co-Simulation runs [s] and their length [s].
 H, STOP = 1e-4, 5e-3
 #: Spin speed of every run [rad/s]: forward travel (the rolling contact needs it).
@@ -52,21 +47,8 @@ FORCES = {"F_left_wheel_z": -2.0e4, "F_right_wheel_y": 5.0e3, "F_left_bearing_x"
 
 @pytest.fixture(scope="module")
 def checker() -> Path:
-    if CHECKER.is_file() and os.access(CHECKER, os.X_OK):
-        return CHECKER
-    message = (f"the FMU Compliance Checker (fmuCheck.linux64, FMI Library) is not at "
-               f"{CHECKER}: build it from modelica-tools/FMUComplianceChecker and put it "
-               "there")
-    if os.environ.get("WHEELSET_REQUIRE_HOSTS"):
-        pytest.fail(message + " (WHEELSET_REQUIRE_HOSTS is set: .ci/run found the hosts)")
-    pytest.skip(message)
-
-
-def _libpython() -> Path | None:
-    library = sysconfig.get_config_var("LDLIBRARY") or ""
-    path = Path(sysconfig.get_config_var("LIBDIR") or "") / library
-    shared = library.endswith(".so") or ".so." in library
-    return path if shared and path.is_file() else None
+    return require_host(CHECKER, "the FMU Compliance Checker (fmuCheck.linux64, FMI Library)",
+                        "build it from modelica-tools/FMUComplianceChecker and put it there")
 
 
 def _inputs(fmu: Path) -> dict[str, float]:
@@ -90,14 +72,7 @@ def run_checker(checker: Path, fmu: Path, mode: str, step: float, stop: float,
     row = ",".join(repr(v) for v in values.values())
     source.write_text(f"{header}\n0.0,{row}\n{stop!r},{row}\n")
     result, log = folder / f"{fmu.stem}_{mode}.csv", folder / f"{fmu.stem}_{mode}.log"
-    env = dict(os.environ)
-    pythonfmu = _is_pythonfmu(fmu)
-    if pythonfmu:
-        library = _libpython()
-        if library is None:
-            pytest.skip("this interpreter has no shared libpython for the checker to load "
-                        "a pythonfmu FMU with")
-        env["LD_PRELOAD"] = str(library)
+    env = host_environment(_is_pythonfmu(fmu))
     done = subprocess.run([str(checker), "-k", mode, "-h", repr(step), "-s", repr(stop),
                            "-n", "0", "-i", str(source), "-o", str(result), "-e", str(log),
                            "-t", str(folder), str(fmu)], capture_output=True, text=True,

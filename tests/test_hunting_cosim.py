@@ -158,6 +158,79 @@ def test_cosimulated_hunting_rate_is_the_monolithic_eigenvalue(runs, factor):
     assert 0.5 * expected < late / early < 2.0 * expected
 
 
+@pytest.fixture(scope="module")
+def file_speed_run(package):
+    """libcosim's run of the package at the file's own speed for FIGURE_TIME."""
+    desc = package[0]
+    speed = -desc.omega * desc.contacts["left_wheel"].rolling_radius
+    ((_, history),) = run_package(package, {0.8: speed}, FIGURE_TIME).values()
+    return history
+
+
+def test_omsimulator_runs_the_hunting_package_with_no_algebraic_loop(package, file_speed_run,
+                                                                     tmp_path):
+    """OMSimulator imports the hunting package (the rolling contacts' outputs depend on
+    the wheelset's outputs at once, the wheelset's on its states alone) with no
+    algebraic loop; its run of the pulse at the file's speed follows libcosim's.  The
+    two masters pass values in different orders (OMSimulator's forces at each point come
+    from the wheelset's outputs at that point, libcosim's one step later,
+    wheelset.vehicle.cosim), a difference of first order in the step: measured 1.1e-3
+    of the peak lateral displacement and yaw at 1e-5 s, limit 1e-2 (a dropped binding
+    or a wrong connection differs by the order of the motion itself)."""
+    from third_party import ALGEBRAIC_LOOP, run_omsimulator
+
+    desc, ssp, out = package
+    result = tmp_path / "omsimulator.csv"
+    run = run_omsimulator([f"--stopTime={FIGURE_TIME!r}", f"--resultFile={result}",
+                           str(ssp)], tmp_path, result, f"{desc.name}.{desc.name}.",
+                          pythonfmu=out / "rolling_contact.fmu")
+    assert ALGEBRAIC_LOOP not in run.log, run.log[-3000:]
+    assert np.all(run["wheelset.omega"] == desc.omega)  # the wheelset's binding
+    history = file_speed_run
+    n = len(history.time)
+    assert np.allclose(run.time[1:n + 1], history.time, rtol=1e-9)
+    oms = system.History(history.time, history.names,
+                         np.column_stack([run[name][1:n + 1] for name in history.names]))
+    theirs, ours = lateral_signals(desc, history), lateral_signals(desc, oms)
+    difference = np.abs(ours - theirs).max(axis=0) / np.abs(theirs).max(axis=0)
+    print(f"\nOMSimulator against libcosim: {difference}")
+    assert np.abs(theirs).max() > 0
+    assert np.all(difference < 1e-2)
+
+
+def test_ecos_runs_the_hunting_package_as_libcosim_does(package, file_speed_run):
+    """ecos (ecospy) runs the hunting package with its one named parameter set (the
+    system's name on every element's bindings): its master is libcosim's (Jacobi, the
+    contact forces at t = 0 passed into the first step), so the wheelset's every recorded
+    output equals libcosim's run to 1e-9 of each one's peak: the same FMUs' steps, in
+    another engine."""
+    from third_party import require_ecos
+
+    require_ecos()
+    desc, ssp, out = package
+    history = file_speed_run
+    names = [n for n in history.names if n.startswith("wheelset.")]
+    job = dict(scenario="ecos", ssp=str(ssp), step=desc.step, steps=len(history.time),
+               parameter_set=desc.name, names=names + ["wheelset.omega"])
+    job_file, result_file = out / "job_ecos.json", out / "result_ecos.npz"
+    job_file.write_text(json.dumps(job))
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    done = subprocess.run([sys.executable, str(RUNNER), str(job_file), str(result_file)],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0 and result_file.exists(), done.stderr[-3000:]
+    with np.load(result_file) as data:
+        time, values = data["time"], data["values"]
+    np.testing.assert_allclose(time[1:], history.time, rtol=1e-9)
+    assert np.all(values[:, -1] == desc.omega)  # the wheelset's binding
+    worst = 0.0
+    for j, name in enumerate(names):
+        peak = np.abs(history[name]).max()
+        if peak > 0:
+            worst = max(worst, np.abs(values[1:, j] - history[name]).max() / peak)
+    print(f"\necos against libcosim: {worst:.1e}")
+    assert worst < 1e-9
+
+
 def test_ssd_connectors_carry_the_fmus_units(package):
     """The hunting package's SSD: units as in its FMUs (the wheel moments, rotations and
     torque among them), equal at both ends of every connection (ssp_checks)."""

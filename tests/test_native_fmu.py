@@ -6,6 +6,7 @@ computed here with scipy.  FMU runs from Python happen in a subprocess
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -487,6 +488,60 @@ def test_c_host_loads_two_instances_steps_restores_and_frees(c_host, native_dir)
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "all checks passed" in done.stdout
+
+
+@pytest.fixture(scope="session")
+def windows_host(native_dir, tmp_path_factory):
+    """``(command prefix, environment)``: tests/native/host.c cross-compiled for win64 by
+    the ziglang package's zig cc (the toolchain that builds the FMU's win64 binary), run
+    under Wine with a prefix of its own."""
+    from third_party import require_wine
+
+    from wheelset.fmu.native.build import compiler
+
+    wine = require_wine()
+    folder = tmp_path_factory.mktemp("windows_host")
+    out = folder / "host.exe"
+    done = subprocess.run(compiler() + ["-target", "x86_64-windows-gnu", "-std=c99", "-O2",
+                                        "-Wall", "-Wextra", "-I", str(native_dir / "sources"),
+                                        "-o", str(out), str(HERE / "native" / "host.c")],
+                          capture_output=True, text=True)
+    assert done.returncode == 0 and "warning" not in done.stderr, done.stderr
+    env = dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(folder / "wine"))
+    return [str(wine), str(out)], env
+
+
+def test_windows_binary_runs_under_wine_and_equals_linux(c_host, windows_host, native_dir):
+    """The FMU's win64 DLL, loaded by a Windows host under Wine: the host's checks (two
+    instances, state get/set/serialize, refused values, reset) pass, and its outputs at
+    constant speed and over a run-up equal those of the Linux binary to 1e-12 of each
+    output's peak.  The two binaries are one C source compiled for two ABIs, the sums in
+    the same order: they differ by the C libraries' rounding of exp and sin (an ulp),
+    measured 2.6e-16 of the largest output."""
+    command, env = windows_host
+    dll = native_dir / "binaries" / "win64" / "WheelsetRu1sh.dll"
+    library = native_dir / "binaries" / "linux64" / "WheelsetRu1sh.so"
+    guid = _guid(native_dir)
+    done = subprocess.run(command + [str(dll), guid, "check"], capture_output=True,
+                          text=True, timeout=600, env=env)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "all checks passed" in done.stdout
+    traces = {}
+    for name, run in (("windows", command + [str(dll)]), ("linux", [str(c_host), str(library)])):
+        done = subprocess.run(run + [guid, "trace"], capture_output=True, text=True,
+                              timeout=600, env=env)
+        assert done.returncode == 0, (name, done.stderr[-3000:])
+        traces[name] = np.loadtxt(done.stdout.splitlines(), ndmin=2)
+    linux, windows = traces["linux"], traces["windows"]
+    assert linux.shape == windows.shape and linux.shape[0] == 200
+    assert np.all(np.isfinite(windows))
+    peak = np.abs(linux).max(axis=0)
+    # Columns nothing drives (the torsion here: 1e-23 and below) are round-off of the
+    # driven ones: those are held to the largest output's round-off (1e-15 of it).
+    allowed = 1e-12 * peak + 1e-15 * peak.max()
+    difference = np.abs(windows - linux).max(axis=0)
+    assert np.all(difference <= allowed), (difference, peak)
+    assert np.abs(linux).max() > 0
 
 
 @pytest.mark.parametrize("speed", [-450.0, 450.0])

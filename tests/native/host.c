@@ -1,11 +1,16 @@
 /* A small FMI 2.0 co-simulation host with no Python in its process: loads the native
- * wheelset FMU's Linux binary with dlopen and drives it through the FMI C API.
+ * wheelset FMU's binary (Linux: dlopen; Windows, cross-compiled and run under Wine:
+ * LoadLibrary) and drives it through the FMI C API.
  *
  *     host LIBRARY GUID check     two instances, steps, state get/set/serialize, a
  *                                 refused NaN, a refused speed, a refused overflowing
  *                                 step, reset, free; exit 0 when all holds
  *     host LIBRARY GUID bench N   time N steps at constant speed and N in a run-up;
  *                                 prints "constant_us=... runup_us=..." per step
+ *     host LIBRARY GUID trace     one instance: STEPS steps at omega = -350 rad/s, then
+ *                                 STEPS over a run-up from 0 to -700 rad/s, a force
+ *                                 and a harmonic force on; prints every output after
+ *                                 every step (%.17g, one step per line)
  *     host LIBRARY GUID derivatives OMEGA NX VR_X VR_DX
  *                                 Model Exchange: states x[i] = 1e-6 (i + 1) (-1)^i,
  *                                 forces 1e3 (j + 1), omega OMEGA; prints the NX
@@ -18,7 +23,6 @@
  * outputs; VR_OUTPUT0 and the counts come from the command line's model (see below).
  */
 #define _POSIX_C_SOURCE 199309L
-#include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -27,6 +31,24 @@
 #include <time.h>
 
 #include "fmi2Functions.h"
+
+#ifdef _WIN32
+#include <windows.h>
+typedef HMODULE Library;
+static Library open_library(const char *path) { return LoadLibraryA(path); }
+static void *library_symbol(Library library, const char *name) {
+    return (void *)GetProcAddress(library, name);
+}
+static void close_library(Library library) { FreeLibrary(library); }
+static const char *library_error(void) { return "LoadLibrary failed"; }
+#else
+#include <dlfcn.h>
+typedef void *Library;
+static Library open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+static void *library_symbol(Library library, const char *name) { return dlsym(library, name); }
+static void close_library(Library library) { dlclose(library); }
+static const char *library_error(void) { return dlerror(); }
+#endif
 
 #define N_INPUTS 6
 #define N_OUTPUTS 14
@@ -84,8 +106,8 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     va_end(args);
 }
 
-static void *load(void *library, const char *name) {
-    void *symbol = dlsym(library, name);
+static void *load(Library library, const char *name) {
+    void *symbol = library_symbol(library, name);
     if (symbol == NULL) {
         fprintf(stderr, "missing symbol %s\n", name);
         exit(2);
@@ -122,9 +144,13 @@ static void run(const Api *api, fmi2Component c, double omega, double force, dou
 }
 
 static double now(void) {
+#ifdef _WIN32
+    return (double)clock() / CLOCKS_PER_SEC;
+#else
     struct timespec t;
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t); /* CPU time: the machine may be shared */
     return t.tv_sec + 1e-9 * t.tv_nsec;
+#endif
 }
 
 static int check(const Api *api, const char *guid, const fmi2CallbackFunctions *cb) {
@@ -241,6 +267,32 @@ static int bench(const Api *api, const char *guid, const fmi2CallbackFunctions *
     return 0;
 }
 
+/* Outputs of one instance at constant speed, then over a run-up, every step. */
+static int trace(const Api *api, const char *guid, const fmi2CallbackFunctions *cb) {
+    fmi2Component c = start(api, "trace", guid, cb);
+    double *y = malloc(sizeof(double) * STEPS * N_OUTPUTS);
+    run(api, c, -350.0, -2e4, 0.0, STEPS, y);
+    for (int k = 0; k < STEPS; k++)
+        for (int i = 0; i < N_OUTPUTS; i++)
+            printf(i + 1 < N_OUTPUTS ? "%.17g " : "%.17g\n", y[k * N_OUTPUTS + i]);
+    fmi2ValueReference out[N_OUTPUTS];
+    for (int i = 0; i < N_OUTPUTS; i++) out[i] = VR_OUTPUT + i;
+    for (int k = 0; k < STEPS; k++) {
+        const double t = (STEPS + k) * H;
+        const fmi2ValueReference vr[2] = {VR_OMEGA, VR_FORCE + 2};
+        const double value[2] = {-700.0 * k / STEPS, -2e4 * (1.0 + 0.5 * sin(300.0 * t))};
+        EXPECT(api->set_real(c, vr, 2, value) == fmi2OK, "set inputs");
+        EXPECT(api->do_step(c, t, H, fmi2True) == fmi2OK, "step");
+        EXPECT(api->get_real(c, out, N_OUTPUTS, y) == fmi2OK, "get outputs");
+        for (int i = 0; i < N_OUTPUTS; i++)
+            printf(i + 1 < N_OUTPUTS ? "%.17g " : "%.17g\n", y[i]);
+    }
+    api->terminate(c);
+    api->free_instance(c);
+    free(y);
+    return failures;
+}
+
 /* The derivatives of Model Exchange at omega for a known state and known forces. */
 static int derivatives(const Api *api, const ModelExchangeApi *me, const char *guid,
                        const fmi2CallbackFunctions *cb, double omega, int nx,
@@ -300,13 +352,14 @@ static int derivatives(const Api *api, const ModelExchangeApi *me, const char *g
 int main(int argc, char **argv) {
     if (argc < 4) {
         fprintf(stderr,
-                "usage: %s LIBRARY GUID check | bench N | derivatives OMEGA NX VR_X VR_DX\n",
+                "usage: %s LIBRARY GUID check | trace | bench N | "
+                "derivatives OMEGA NX VR_X VR_DX\n",
                 argv[0]);
         return 2;
     }
-    void *library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    Library library = open_library(argv[1]);
     if (library == NULL) {
-        fprintf(stderr, "dlopen: %s\n", dlerror());
+        fprintf(stderr, "loading %s: %s\n", argv[1], library_error());
         return 2;
     }
     Api api = {
@@ -329,12 +382,14 @@ int main(int argc, char **argv) {
         result = derivatives(&api, &me, argv[2], &callbacks, atof(argv[4]), atoi(argv[5]),
                              (fmi2ValueReference)atoi(argv[6]),
                              (fmi2ValueReference)atoi(argv[7]));
+    } else if (strcmp(argv[3], "trace") == 0) {
+        result = trace(&api, argv[2], &callbacks);
     } else if (strcmp(argv[3], "bench") == 0) {
         result = bench(&api, argv[2], &callbacks, argc > 4 ? atoi(argv[4]) : 20000);
     } else {
         result = check(&api, argv[2], &callbacks);
     }
-    dlclose(library);
+    close_library(library);
     if (result == 0 && strcmp(argv[3], "check") == 0) printf("host: all checks passed\n");
     return result == 0 ? 0 : 1;
 }

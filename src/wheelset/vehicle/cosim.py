@@ -27,6 +27,17 @@ first step already holds the rail's force at ``t = 0`` (``initial = "rail"``); f
 simulation starts every connection at zero (``initial = "zero"``).  Both are as observed
 in runs and held to by tests/test_closed_loop.py (plumbing: the other choice differs
 from a run well above round-off).
+
+A master that passes values in the order of the FMUs' declared dependencies
+(OMSimulator's fixed-step master, ``order = "sorted"``) copies the wheelset's new outputs
+to the contacts and suspensions first, then reads their forces, which follow their
+inputs at once (their outputs depend on their inputs; the wheelset's on its states only,
+so the order has no loop): the forces the wheelset holds during step ``k + 1`` are the
+laws at ``t_{k+1}`` itself, one step less late::
+
+      w_{k+1} = K_y y_{k+1} + K_r u(t_{k+1})
+
+and it starts from the rail's force at ``t = 0`` as libcosim does.
 """
 
 from __future__ import annotations
@@ -41,6 +52,9 @@ from .coupled import LinearSystem, Loop, close_loop, excitation_channels
 from ..reduction.stepping import zoh
 
 INITIAL_CHOICES = ("rail", "zero")
+#: How a master passes values at a communication point: every connection one step late
+#: (``"jacobi"``: libcosim, fmpy) or in the dependencies' order (``"sorted"``: OMSimulator).
+ORDER_CHOICES = ("jacobi", "sorted")
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,7 +211,7 @@ class Trajectory:
 
 
 def simulate(wheelset: LinearSystem, loop: Loop, h: float, steps: int,
-             initial: str = "rail") -> Trajectory:
+             initial: str = "rail", order: str = "jacobi") -> Trajectory:
     """Run the implied discrete-time system (module docstring) for ``steps`` steps of
     ``h`` [s] from rest.
 
@@ -210,11 +224,16 @@ def simulate(wheelset: LinearSystem, loop: Loop, h: float, steps: int,
         Communication step [s].
     steps : int
     initial : str
-        ``"rail"`` (libcosim) or ``"zero"`` (fmpy's SSP simulation).
+        ``"rail"`` (libcosim, OMSimulator) or ``"zero"`` (fmpy's SSP simulation).
+    order : str
+        ``"jacobi"`` (libcosim, fmpy) or ``"sorted"`` (OMSimulator), module docstring.
     """
     if initial not in INITIAL_CHOICES:
         raise ValueError(f"initial: expected one of {', '.join(INITIAL_CHOICES)}, "
                          f"found {initial!r}")
+    if order not in ORDER_CHOICES:
+        raise ValueError(f"order: expected one of {', '.join(ORDER_CHOICES)}, "
+                         f"found {order!r}")
     fb = feedback(wheelset, loop)
     Ad, Bd = zoh(wheelset.A, wheelset.B, h)
     C = wheelset.C
@@ -228,7 +247,9 @@ def simulate(wheelset: LinearSystem, loop: Loop, h: float, steps: int,
     for k in range(steps):
         x = Ad @ x + Bd @ w
         y_new = C @ x
-        w = fb.Ky @ held + fb.Kr @ rail[k + 1]  # the forces read after step k
+        # the forces read after step k: from the outputs the components held during it,
+        # or, passed in the dependencies' order, from the wheelset's new outputs
+        w = fb.Ky @ (y_new if order == "sorted" else held) + fb.Kr @ rail[k + 1]
         held = y_new
         outputs.append(y_new)
         forces.append(w[rows])

@@ -224,15 +224,16 @@ def predicted_excitation(desc, names, t_start: float, fe: np.ndarray,
 
 
 def implied_history(wheelset: coupled.LinearSystem, desc, h: float | None = None,
-                    initial: str = "rail"):
-    """The discrete-time system a fixed-step master implies (:func:`wheelset.vehicle.cosim.simulate`)
-    as a :class:`~.History` with a run's column names."""
+                    initial: str = "rail", order: str = "jacobi"):
+    """The discrete-time system a fixed-step master implies (:func:`wheelset.vehicle.cosim.simulate`,
+    with its ``initial`` and ``order``) as a :class:`~.History` with a run's column
+    names."""
     from .system.description import contact_element, recorded_outputs, suspension_element
     from .system.run import History
 
     h = desc.step if h is None else h
     steps = int(round(desc.stop_time / h))
-    trajectory = cosim.simulate(wheelset, desc.loop, h, steps, initial)
+    trajectory = cosim.simulate(wheelset, desc.loop, h, steps, initial, order)
     fb = cosim.feedback(wheelset, desc.loop)
     elements = {contact_element(w): w for w in desc.contacts}
     elements.update({suspension_element(b): b for b in desc.suspensions})

@@ -29,7 +29,10 @@ from .description import (CONTACT_MODELS, INTEGER_KEYS, WHEELSET, SystemDescript
 SSD = "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
+#: The annotation type by which OMSimulator reads its master algorithm from an SSD.
+OMS_ANNOTATION = "org.openmodelica"
 
 
 def connector_units(desc: SystemDescription) -> dict[str, dict[str, str]]:
@@ -91,8 +94,10 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
         pbs = ET.SubElement(comp, q("ssd", "ParameterBindings"))
         values = ET.SubElement(ET.SubElement(pbs, q("ssd", "ParameterBinding")),
                                q("ssd", "ParameterValues"))
+        # One name for every element's set: a host that applies one named set per run
+        # (ecos: --parameterSet NAME) applies them all; the others apply every binding.
         pset = ET.SubElement(values, q("ssv", "ParameterSet"), version="1.0",
-                             name=f"{element}_parameters")
+                             name=desc.name)
         params = ET.SubElement(pset, q("ssv", "Parameters"))
         for name, value in bindings[element].items():
             p = ET.SubElement(params, q("ssv", "Parameter"), name=name)
@@ -104,13 +109,30 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
     for start, sc, end, ec in links:
         ET.SubElement(conn_el, q("ssd", "Connection"), startElement=start, startConnector=sc,
                       endElement=end, endConnector=ec)
+    # OMSimulator adds a system only with its master algorithm named in its own
+    # annotation (without, the import fails): its fixed-step master at the loop's step,
+    # the algorithm every other host applies.  Hosts ignore annotations of other types.
+    annotation = ET.SubElement(ET.SubElement(system, q("ssd", "Annotations")),
+                               q("ssc", "Annotation"), type=OMS_ANNOTATION)
+    information = ET.SubElement(ET.SubElement(annotation, q("oms", "Annotations")),
+                                q("oms", "SimulationInformation"))
+    ET.SubElement(information, q("oms", "FixedStepMaster"), description="oms-ma",
+                  stepSize=repr(desc.step), relativeTolerance="1e-06",
+                  absoluteTolerance="1e-06")
     definitions = ET.SubElement(root, q("ssd", "Units"))
     for name in sorted(used):
         unit = ET.SubElement(definitions, q("ssc", "Unit"), name=name)
         ET.SubElement(unit, q("ssc", "BaseUnit"),
                       {k: str(v) for k, v in UNIT_DEFINITIONS[name].items()})
-    ET.SubElement(root, q("ssd", "DefaultExperiment"), startTime="0.0",
-                  stopTime=repr(desc.stop_time))
+    experiment = ET.SubElement(root, q("ssd", "DefaultExperiment"), startTime="0.0",
+                               stopTime=repr(desc.stop_time))
+    # OMSimulator reads its result settings from its annotation here and warns of
+    # "deprecated content" without one: every step recorded, to the system's name.
+    annotation = ET.SubElement(ET.SubElement(experiment, q("ssd", "Annotations")),
+                               q("ssc", "Annotation"), type=OMS_ANNOTATION)
+    ET.SubElement(ET.SubElement(annotation, q("oms", "Annotations")),
+                  q("oms", "SimulationInformation"), resultFile=f"{desc.name}_res.csv",
+                  loggingInterval="0.0", bufferSize="1")
     ET.indent(root, "  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
