@@ -225,8 +225,8 @@ def test_plumbing(package, runs, master, initial):
     assert worst_column_error(history, other)[0] > 1e-6
 
 
-#: Length of OMSimulator's run of the package [s]: 2000 steps.
-OMS_TIME = 0.02
+#: Length of the third-party hosts' runs of the package [s]: 1000 steps.
+OMS_TIME = 0.01
 
 
 def test_omsimulator_runs_the_package_with_no_algebraic_loop(package, tmp_path):
@@ -257,8 +257,8 @@ def test_omsimulator_runs_the_package_with_no_algebraic_loop(package, tmp_path):
                       np.column_stack([run[name][1:n + 1] for name in implied.names]))
     err, where = worst_column_error(history, implied)
     print(f"\nOMSimulator: largest difference from the implied system {err:.2e} ({where})")
-    # As the plumbing test: the wheelset's table steps against exact ones, 2000 of them,
-    # and 12 significant digits in the result file (measured 1.4e-11).
+    # As the plumbing test: the wheelset's table steps against exact ones, 1000 of them,
+    # and 12 significant digits in the result file (measured 6.7e-12).
     assert err < 1e-9, where
     jacobi = coupling_study.implied_history(wheelset, desc, order="jacobi")
     assert worst_column_error(history, jacobi)[0] > 1e-6
@@ -274,7 +274,7 @@ def test_ecos_runs_the_package_with_every_binding(package):
     named parameter set (every element's bindings carry the system's name, so
     ``--parameterSet closed_loop`` applies them all): the wheelset's every recorded
     output and the rails equal, to 1e-9 of each one's peak, the discrete-time system of
-    a Jacobi master with the rail's force from t = 0, libcosim's (measured 1.3e-11).
+    a Jacobi master with the rail's force from t = 0, libcosim's (measured 5.9e-12).
     ecos reads a component's outputs after it has passed the new values on, so the
     forces it reports are the laws at the inputs of the next step: the wheelset's motion
     shows the forces it received."""

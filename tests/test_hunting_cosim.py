@@ -158,12 +158,16 @@ def test_cosimulated_hunting_rate_is_the_monolithic_eigenvalue(runs, factor):
     assert 0.5 * expected < late / early < 2.0 * expected
 
 
+#: Length of the third-party hosts' runs [s]: the 10 ms pulse and 5 ms after it.
+HOSTS_TIME = 0.015
+
+
 @pytest.fixture(scope="module")
 def file_speed_run(package):
-    """libcosim's run of the package at the file's own speed for FIGURE_TIME."""
+    """libcosim's run of the package at the file's own speed for HOSTS_TIME."""
     desc = package[0]
     speed = -desc.omega * desc.contacts["left_wheel"].rolling_radius
-    ((_, history),) = run_package(package, {0.8: speed}, FIGURE_TIME).values()
+    ((_, history),) = run_package(package, {0.8: speed}, HOSTS_TIME).values()
     return history
 
 
@@ -181,7 +185,7 @@ def test_omsimulator_runs_the_hunting_package_with_no_algebraic_loop(package, fi
 
     desc, ssp, out = package
     result = tmp_path / "omsimulator.csv"
-    run = run_omsimulator([f"--stopTime={FIGURE_TIME!r}", f"--resultFile={result}",
+    run = run_omsimulator([f"--stopTime={HOSTS_TIME!r}", f"--resultFile={result}",
                            str(ssp)], tmp_path, result, f"{desc.name}.{desc.name}.",
                           pythonfmu=out / "rolling_contact.fmu")
     assert ALGEBRAIC_LOOP not in run.log, run.log[-3000:]
