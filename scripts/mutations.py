@@ -218,6 +218,17 @@ MUTATIONS = (
              "the native Jacobian's speed column with the wrong sign",
              ("tests/test_native_fmu.py::test_directional_derivatives_are_the_state_space_"
               "matrices",)),
+    Mutation("omsimulator-order-one-step-late", "src/wheelset/vehicle/cosim.py",
+             'w = fb.Ky @ (y_new if order == "sorted" else held) + fb.Kr @ rail[k + 1]',
+             'w = fb.Ky @ held + fb.Kr @ rail[k + 1]',
+             "the dependency-ordered master's forces one step late, as Jacobi's",
+             ("tests/test_closed_loop.py::test_omsimulator_runs_the_package_with_no_"
+              "algebraic_loop",)),
+    Mutation("parameter-set-per-element", "src/wheelset/vehicle/system/ssp.py",
+             "                             name=desc.name)",
+             '                             name=f"{element}_parameters")',
+             "each element's parameter set under its own name (ecos applies one set)",
+             ("tests/test_closed_loop.py::test_ecos_runs_the_package_with_every_binding",)),
     Mutation("table-beyond-minus-speed-max", "src/wheelset/reduction/stepping.py",
              "table = self.table(h) if abs(speed) <= self.speed_max else None",
              "table = self.table(h) if speed <= self.speed_max else None",
@@ -275,6 +286,12 @@ def run_tests(root: Path, tests, first: bool) -> tuple[int, list[str], float, st
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(root / "src")] + [p for p in [os.environ.get("PYTHONPATH")] if p]),
         OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", PYTHONDONTWRITEBYTECODE="1")
+    # The copy is not beside the third-party hosts (../shared/tools): point its tests at
+    # the repository's, and require them where they are, so that a mutation their tests
+    # should catch is not passed by a skip.
+    tools = Path(os.environ.get("WHEELSET_FMI_TOOLS", ROOT.parent / "shared" / "tools"))
+    if (tools / "fmuCheck.linux64").is_file():
+        env.update(WHEELSET_FMI_TOOLS=str(tools), WHEELSET_REQUIRE_HOSTS="1")
     command = [sys.executable, "-m", "pytest", "-q", "-rfE", "-p", "no:cacheprovider",
                *(["-x"] if first else []), *tests]
     start = time.perf_counter()
