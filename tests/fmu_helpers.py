@@ -19,25 +19,29 @@ import pytest
 import scipy.linalg as sla
 
 RUNNER = Path(__file__).with_name("fmu_runner.py")
+#: The closed-loop runner (libcosim, fmpy's SSP simulation, ecos, a component alone).
+SYSTEM_RUNNER = Path(__file__).with_name("system_runner.py")
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_MODEL = ROOT / "models" / "ru1sh_wheelset.toml"
 FORCES = ("F_left_wheel_x", "F_left_wheel_y", "F_left_wheel_z",
           "F_right_wheel_x", "F_right_wheel_y", "F_right_wheel_z")
 
 
-def run_scenario(job: dict, workdir: Path, timeout: float = 240.0) -> dict:
-    """Run ``job`` in a fresh process; its result arrays (strings as str)."""
+def run_scenario(job: dict, workdir: Path, timeout: float = 240.0,
+                 runner: Path = RUNNER) -> dict:
+    """Run ``job`` in a fresh process of ``runner`` (tests/fmu_runner.py, or
+    SYSTEM_RUNNER); its result arrays (0-d strings as str)."""
     workdir.mkdir(parents=True, exist_ok=True)
     stem = f"{job['scenario']}_{len(list(workdir.glob('*.json')))}"
     job_file, result_file = workdir / f"{stem}.json", workdir / f"{stem}.npz"
     job_file.write_text(json.dumps(job))
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    done = subprocess.run([sys.executable, str(RUNNER), str(job_file), str(result_file)],
+    done = subprocess.run([sys.executable, str(runner), str(job_file), str(result_file)],
                           capture_output=True, text=True, timeout=timeout, env=env,
                           cwd=ROOT)
     if done.returncode != 0 or not result_file.exists():
-        pytest.fail(f"FMU scenario {job['scenario']} failed (exit {done.returncode}):\n"
-                    f"{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
+        pytest.fail(f"{runner.name} scenario {job['scenario']} failed (exit "
+                    f"{done.returncode}):\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
     with np.load(result_file) as data:
         return {k: (str(data[k]) if data[k].dtype.kind == "U" and data[k].ndim == 0
                     else data[k]) for k in data.files}

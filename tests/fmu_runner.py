@@ -381,20 +381,16 @@ def until_refused(job):
                 status=np.array(status), log=np.array(s.log, dtype=str))
 
 
-def me_speed(job):
-    """Model Exchange through fmpy's low-level interface: ``fmi2SetReal`` of ``values``
-    (omega, forces, states), then of each of ``bad`` in turn; after each, its status,
-    the status of ``fmi2GetDerivatives`` and the derivatives it left."""
-    import ctypes
-
+def _me_model(fmu, name="me"):
+    """A Model Exchange instance through fmpy's low-level interface, in continuous-time
+    mode; (model, value references by name, model description, logging host)."""
     from fmpy import extract, read_model_description
-    from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Model
 
-    md = read_model_description(job["fmu"])
+    md = read_model_description(fmu)
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    model = FMU2Model(guid=md.guid, unzipDirectory=extract(job["fmu"]),
-                      modelIdentifier=md.modelExchange.modelIdentifier, instanceName="me")
+    model = FMU2Model(guid=md.guid, unzipDirectory=extract(fmu),
+                      modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
     host = Slave.__new__(Slave)  # for its logger only
     host.log = []
     model.instantiate(callbacks=host._callbacks(), loggingOn=True)
@@ -402,6 +398,18 @@ def me_speed(job):
     model.enterInitializationMode()
     model.exitInitializationMode()
     model.enterContinuousTimeMode()
+    return model, vr, md, host
+
+
+def me_speed(job):
+    """Model Exchange through fmpy's low-level interface: ``fmi2SetReal`` of ``values``
+    (omega, forces, states), then of each of ``bad`` in turn; after each, its status,
+    the status of ``fmi2GetDerivatives`` and the derivatives it left."""
+    import ctypes
+
+    from fmpy.fmi1 import FMICallException
+
+    model, vr, md, host = _me_model(job["fmu"])
     n = md.numberOfContinuousStates
     dx = (ctypes.c_double * n)()
 
@@ -423,26 +431,6 @@ def me_speed(job):
     return dict(derivatives=np.array(rows), set_status=np.array(set_statuses),
                 derivative_status=np.array(derivative_statuses),
                 log=np.array(host.log, dtype=str))
-
-
-def _me_model(fmu, name="me"):
-    """A Model Exchange instance through fmpy's low-level interface, in continuous-time
-    mode; (model, value references by name, model description, logging host)."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Model
-
-    md = read_model_description(fmu)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    model = FMU2Model(guid=md.guid, unzipDirectory=extract(fmu),
-                      modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
-    host = Slave.__new__(Slave)  # for its logger only
-    host.log = []
-    model.instantiate(callbacks=host._callbacks(), loggingOn=True)
-    model.setupExperiment(startTime=0.0)
-    model.enterInitializationMode()
-    model.exitInitializationMode()
-    model.enterContinuousTimeMode()
-    return model, vr, md, host
 
 
 def jacobian(job):

@@ -10,22 +10,18 @@ Every FMU run happens in a subprocess (tests/system_runner.py) that ends with
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import os
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from fmu_helpers import SYSTEM_RUNNER, run_scenario
 
 from wheelset.vehicle import coupled, coupling_study, system, track
 from wheelset.vehicle.system import History
 
 ROOT = Path(__file__).resolve().parents[1]
-RUNNER = Path(__file__).with_name("system_runner.py")
 DESCRIPTION = ROOT / "systems" / "closed_loop.toml"
 #: Steps of the plumbing and convergence runs [s] (stable: the limit is near 1.5e-4 s).
 STEPS = (4e-5, 2e-5, 1e-5)
@@ -34,19 +30,9 @@ FINE_STEP = 2.5e-6
 CONVERGENCE_TIME = 0.02
 
 
-def run_job(job: dict, workdir: Path, timeout: float = 600.0) -> dict:
-    workdir.mkdir(parents=True, exist_ok=True)
-    stem = f"{job['scenario']}_{len(list(workdir.glob('*.json')))}"
-    job_file, result_file = workdir / f"{stem}.json", workdir / f"{stem}.npz"
-    job_file.write_text(json.dumps(job))
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    done = subprocess.run([sys.executable, str(RUNNER), str(job_file), str(result_file)],
-                          capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT)
-    if done.returncode != 0 or not result_file.exists():
-        pytest.fail(f"closed-loop scenario {job['scenario']} failed (exit "
-                    f"{done.returncode}):\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
-    with np.load(result_file) as data:
-        return {k: data[k] for k in data.files}
+def run_job(job: dict, workdir: Path) -> dict:
+    """``job`` in tests/system_runner.py's own process; its result arrays."""
+    return run_scenario(job, workdir, timeout=600.0, runner=SYSTEM_RUNNER)
 
 
 @pytest.fixture(scope="module")

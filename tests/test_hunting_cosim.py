@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 
+from fmu_helpers import SYSTEM_RUNNER, run_scenario
 from native_helpers import SYSTEM_STEP, native_free_fmu  # noqa: F401
 
 from wheelset.vehicle import hunting, system, track
@@ -30,7 +31,6 @@ from wheelset.fe.ports import contact_kinematics
 from wheelset.fmu.identify import EraOptions, era
 
 ROOT = Path(__file__).resolve().parents[1]
-RUNNER = Path(__file__).with_name("system_runner.py")
 DESCRIPTION = ROOT / "systems" / "hunting.toml"
 FACTORS = (0.8, 1.2)
 STOP_TIME = 0.6
@@ -77,7 +77,7 @@ def run_package(package, speeds: dict, stop_time: float) -> dict:
         job_file, result = out / f"job_{tag}.json", out / f"result_{tag}.npz"
         job_file.write_text(json.dumps(job))
         started[factor] = (speed, result, subprocess.Popen(
-            [sys.executable, str(RUNNER), str(job_file), str(result)], cwd=ROOT, env=env,
+            [sys.executable, str(SYSTEM_RUNNER), str(job_file), str(result)], cwd=ROOT, env=env,
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
     histories = {}
     for factor, (speed, result, proc) in started.items():
@@ -216,14 +216,8 @@ def test_ecos_runs_the_hunting_package_as_libcosim_does(package, file_speed_run)
     names = [n for n in history.names if n.startswith("wheelset.")]
     job = dict(scenario="ecos", ssp=str(ssp), step=desc.step, steps=len(history.time),
                parameter_set=desc.name, names=names + ["wheelset.omega"])
-    job_file, result_file = out / "job_ecos.json", out / "result_ecos.npz"
-    job_file.write_text(json.dumps(job))
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    done = subprocess.run([sys.executable, str(RUNNER), str(job_file), str(result_file)],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0 and result_file.exists(), done.stderr[-3000:]
-    with np.load(result_file) as data:
-        time, values = data["time"], data["values"]
+    result = run_scenario(job, out / "ecos", timeout=900.0, runner=SYSTEM_RUNNER)
+    time, values = result["time"], result["values"]
     np.testing.assert_allclose(time[1:], history.time, rtol=1e-9)
     assert np.all(values[:, -1] == desc.omega)  # the wheelset's binding
     worst = 0.0

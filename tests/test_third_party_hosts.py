@@ -16,18 +16,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import json
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
-from fmu_helpers import reduced_for_fmu, run_scenario  # noqa: F401
+from fmu_helpers import SYSTEM_RUNNER, reduced_for_fmu, run_scenario  # noqa: F401
 from native_helpers import native_build, native_fmu  # noqa: F401
 from third_party import require_ecos, run_omsimulator
-
-RUNNER = Path(__file__).with_name("system_runner.py")
 
 #: Communication step [s] and length of the runs [s].
 H, STOP = 1e-4, 0.01
@@ -106,14 +99,8 @@ def test_ecos_runs_the_fmu_as_fmpy_does(native_fmu, reduced_for_fmu, fmpy_run,  
     names = [f"wheelset.{n}" for n in reduced_for_fmu.output_names]
     job = dict(scenario="ecos", fmu=str(native_fmu), step=H, steps=round(STOP / H),
                inputs=INPUTS, names=names)
-    job_file, result_file = tmp_path / "ecos.json", tmp_path / "ecos.npz"
-    job_file.write_text(json.dumps(job))
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    done = subprocess.run([sys.executable, str(RUNNER), str(job_file), str(result_file)],
-                          env=env, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0 and result_file.exists(), done.stderr[-3000:]
-    with np.load(result_file) as data:
-        time, values = data["time"], data["values"]
+    result = run_scenario(job, tmp_path, timeout=600.0, runner=SYSTEM_RUNNER)
+    time, values = result["time"], result["values"]
     np.testing.assert_allclose(time, fmpy_run["time"], rtol=0, atol=1e-12)
     worst = 0.0
     for j, name in enumerate(reduced_for_fmu.output_names):

@@ -36,15 +36,20 @@ OMSIMULATOR = TOOLS / "omsimulator" / "bin" / "OMSimulator"
 ALGEBRAIC_LOOP = "Alg. loop"
 
 
+def host_missing(message: str, provided: str) -> None:
+    """A host is missing: skip naming it, or fail when the hosts are required
+    (``WHEELSET_REQUIRE_HOSTS``; ``provided`` says where .ci/run gets it)."""
+    if os.environ.get("WHEELSET_REQUIRE_HOSTS"):
+        pytest.fail(f"{message} (WHEELSET_REQUIRE_HOSTS is set: {provided})")
+    pytest.skip(message)
+
+
 def require_host(path: Path, name: str, how: str) -> Path:
     """``path`` when it is an executable; else skip (or fail, when the hosts are
     required) with a message naming the host ``name`` and ``how`` to get it."""
     if path.is_file() and os.access(path, os.X_OK):
         return path
-    message = f"{name} is not at {path}: {how}"
-    if os.environ.get("WHEELSET_REQUIRE_HOSTS"):
-        pytest.fail(message + " (WHEELSET_REQUIRE_HOSTS is set: .ci/run found the hosts)")
-    pytest.skip(message)
+    host_missing(f"{name} is not at {path}: {how}", ".ci/run found the hosts")
 
 
 def require_ecos() -> None:
@@ -54,12 +59,9 @@ def require_ecos() -> None:
                           text=True, timeout=120)
     if done.returncode == 0:
         return
-    message = ("ecos (ecospy) does not load: python3 -m pip install ecospy (in the test "
-               "extras); its engine needs the Debian package libtbb12\n"
-               + done.stderr[-1000:])
-    if os.environ.get("WHEELSET_REQUIRE_HOSTS"):
-        pytest.fail(message + " (WHEELSET_REQUIRE_HOSTS is set: .ci/run installs both)")
-    pytest.skip(message)
+    host_missing("ecos (ecospy) does not load: python3 -m pip install ecospy (in the test "
+                 "extras); its engine needs the Debian package libtbb12\n"
+                 + done.stderr[-1000:], ".ci/run installs both")
 
 
 def require_wine() -> Path:
@@ -70,10 +72,8 @@ def require_wine() -> Path:
     for candidate in (shutil.which("wine64"), "/usr/lib/wine/wine64", shutil.which("wine")):
         if candidate and Path(candidate).is_file() and os.access(candidate, os.X_OK):
             return Path(candidate)
-    message = "Wine is not installed: apt-get install wine64 (Debian), to run the win64 binary"
-    if os.environ.get("WHEELSET_REQUIRE_HOSTS"):
-        pytest.fail(message + " (WHEELSET_REQUIRE_HOSTS is set: .ci/run installs it)")
-    pytest.skip(message)
+    host_missing("Wine is not installed: apt-get install wine64 (Debian), to run the win64 "
+                 "binary", ".ci/run installs it")
 
 
 def libpython() -> Path | None:

@@ -68,6 +68,13 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
     def q(prefix, tag):
         return f"{{{NS[prefix]}}}{tag}"
 
+    def simulation_information(parent, **attributes):
+        """OMSimulator's ``oms:SimulationInformation`` in its annotation of ``parent``."""
+        annotation = ET.SubElement(ET.SubElement(parent, q("ssd", "Annotations")),
+                                   q("ssc", "Annotation"), type=OMS_ANNOTATION)
+        return ET.SubElement(ET.SubElement(annotation, q("oms", "Annotations")),
+                             q("oms", "SimulationInformation"), attributes)
+
     root = ET.Element(q("ssd", "SystemStructureDescription"), version="1.0", name=desc.name)
     system = ET.SubElement(root, q("ssd", "System"), name=desc.name)
     elements = ET.SubElement(system, q("ssd", "Elements"))
@@ -112,11 +119,8 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
     # OMSimulator adds a system only with its master algorithm named in its own
     # annotation (without, the import fails): its fixed-step master at the loop's step,
     # the algorithm every other host applies.  Hosts ignore annotations of other types.
-    annotation = ET.SubElement(ET.SubElement(system, q("ssd", "Annotations")),
-                               q("ssc", "Annotation"), type=OMS_ANNOTATION)
-    information = ET.SubElement(ET.SubElement(annotation, q("oms", "Annotations")),
-                                q("oms", "SimulationInformation"))
-    ET.SubElement(information, q("oms", "FixedStepMaster"), description="oms-ma",
+    ET.SubElement(simulation_information(system), q("oms", "FixedStepMaster"),
+                  description="oms-ma",
                   stepSize=repr(desc.step), relativeTolerance="1e-06",
                   absoluteTolerance="1e-06")
     definitions = ET.SubElement(root, q("ssd", "Units"))
@@ -128,11 +132,8 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
                                stopTime=repr(desc.stop_time))
     # OMSimulator reads its result settings from its annotation here and warns of
     # "deprecated content" without one: every step recorded, to the system's name.
-    annotation = ET.SubElement(ET.SubElement(experiment, q("ssd", "Annotations")),
-                               q("ssc", "Annotation"), type=OMS_ANNOTATION)
-    ET.SubElement(ET.SubElement(annotation, q("oms", "Annotations")),
-                  q("oms", "SimulationInformation"), resultFile=f"{desc.name}_res.csv",
-                  loggingInterval="0.0", bufferSize="1")
+    simulation_information(experiment, resultFile=f"{desc.name}_res.csv",
+                           loggingInterval="0.0", bufferSize="1")
     ET.indent(root, "  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
