@@ -1,15 +1,16 @@
 """Build, check and validate the wheelset FMU.
 
     python build_fmu.py [MODEL] [--fmax HZ | --modes N] [--backend native|pythonfmu]
-                        [-o build/NAME.fmu] [--quiet]
+                        [--fmi 2|3] [-o build/NAME.fmu] [--quiet]
 
 Reduces the model (default ``models/ru1sh_wheelset.toml``), packages the FMU (atomically:
 a failed build leaves none) with the chosen backend (``native``, the default: generated
 C compiled for Linux, Windows and macOS, no Python at run time; ``pythonfmu``: the
-Python slave), checks its speed table against the exact steps over a fine speed grid,
-checks its model description with fmpy, validates it in
-the time domain against the full finite-element model, writes the report under
-``build/`` and prints the result table.  Exit status 0 when every target is met; 1 when a
+Python slave; ``--fmi 3``: an FMI 3.0 FMU from the same C model, named
+``NAME_fmi3.fmu`` with model identifier ``...Fmi3``), checks its speed table against
+the exact steps over a fine speed grid, checks its model description with fmpy,
+validates it in the time domain against the full finite-element model, writes the
+report under ``build/`` and prints the result table.  Exit status 0 when every target is met; 1 when a
 target is missed and 2 when the build itself fails, leaving no FMU in either case (one
 message ``build_fmu.py: error: ...``, as a usage error).  On a terminal, a line on
 stderr names each stage as it starts (``--quiet``: none).
@@ -39,6 +40,7 @@ from wheelset.commandline import add_quiet, error, reported  # noqa: E402
 from wheelset.fileio import atomic_path, write_text  # noqa: E402
 from wheelset.fmu import (BACKENDS, build, default_step, euler_limit,  # noqa: E402
                           identifiers, reduce_for_fmu, run_then_exit, speed_limit)
+from wheelset.fmu.native.build import FMI_VERSIONS, fmi_identifier  # noqa: E402
 from wheelset.fmu.validation import markdown, table, validate  # noqa: E402
 from wheelset.fe.model import load_model  # noqa: E402
 from wheelset.plots import validation as plots  # noqa: E402
@@ -61,9 +63,17 @@ def parse(argv):
                              "free: the journals are force inputs (FMU NAME_free)")
     parser.add_argument("--backend", choices=BACKENDS, default="native",
                         help="native (C, no Python at run time; default) or pythonfmu")
-    parser.add_argument("-o", "--output", help="FMU file (default build/<model name>.fmu)")
+    parser.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
+                        help="FMI version: 2 (FMI 2.0, default) or 3 (FMI 3.0, native "
+                             "backend only; FMU NAME_fmi3)")
+    parser.add_argument("-o", "--output", help="FMU file (default build/<model name>.fmu, "
+                                               "build/<model name>_fmi3.fmu for --fmi 3)")
     add_quiet(parser)
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.fmi != 2 and args.backend != "native":
+        parser.error(f"--fmi {args.fmi}: only the native backend builds FMI {args.fmi}.0 "
+                     f"FMUs (the {args.backend} backend builds FMI 2.0)")
+    return args
 
 
 def euler_report(reduced) -> str:
@@ -96,6 +106,8 @@ def build_and_validate(args, stage: Stages) -> int:
     stage(f"reducing {model.source} ({args.supports} supports)")
     reduced = reduce_for_fmu(model, options, progress=stage.enabled)
     name = reduced.metadata["model_name"]  # the model's, with the variant
+    if args.fmi != 2:
+        name = f"{name}_fmi{args.fmi}"  # the FMU, its report and its plots
     target = Path(args.output or f"build/{name}.fmu")
     out = target.parent
     out.mkdir(parents=True, exist_ok=True)
@@ -103,12 +115,14 @@ def build_and_validate(args, stage: Stages) -> int:
     # every target is met, so a failed build leaves no FMU behind.
     with tempfile.TemporaryDirectory(dir=out, prefix=f".{target.stem}.") as tmp:
         candidate = Path(tmp) / target.name
-        stage(f"building the {args.backend} FMU and checking its speed table")
-        check = build(reduced, candidate, model.description, backend=args.backend)
-        _, identifier = identifiers(name)
-        print(f"built {target} (model identifier {identifier}, {reduced.n_states} states, "
-              f"default step {default_step(reduced):g} s, {args.backend} backend); model "
-              "description valid")
+        stage(f"building the {args.backend} FMI {args.fmi}.0 FMU and checking its speed "
+              "table")
+        check = build(reduced, candidate, model.description, backend=args.backend,
+                      fmi_version=args.fmi)
+        identifier = fmi_identifier(identifiers(reduced.metadata["model_name"])[1], args.fmi)
+        print(f"built {target} (FMI {args.fmi}.0, model identifier {identifier}, "
+              f"{reduced.n_states} states, default step {default_step(reduced):g} s, "
+              f"{args.backend} backend); model description valid")
         print(f"speed table: Chebyshev degree {check.table.degree} over |omega| <= "
               f"{reduced.speed_max:g} rad/s; worst relative step error {check.worst_error:.1e} "
               f"over {check.speeds} speeds (target 1e-12)")

@@ -65,43 +65,106 @@ def simulate(job):
     return out
 
 
+class Fmi3AsFmi2:
+    """An fmpy FMI 3.0 instance under the FMI 2.0 names the scenarios call, so that every
+    scenario drives an FMU of either version unchanged (FMI 3.0's ``fmi3SetFloat64`` for
+    ``setReal``, its derivatives for ``getDerivatives``, its start time at
+    ``enterInitializationMode``, ...)."""
+
+    def __init__(self, fmu):
+        self.fmu, self.start_time = fmu, 0.0
+
+    def __getattr__(self, name):
+        return getattr(self.fmu, name)
+
+    def setupExperiment(self, startTime=0.0):
+        self.start_time = startTime
+
+    def enterInitializationMode(self):
+        self.fmu.enterInitializationMode(startTime=self.start_time)
+
+    def setReal(self, vr, values):
+        self.fmu.setFloat64(vr, values)
+
+    def getReal(self, vr):
+        return self.fmu.getFloat64(vr)
+
+    def getFMUstate(self):
+        return self.fmu.getFMUState()
+
+    def setFMUstate(self, state):
+        self.fmu.setFMUState(state)
+
+    def serializeFMUstate(self, state):
+        return self.fmu.serializeFMUState(state)
+
+    def deSerializeFMUstate(self, blob):
+        return self.fmu.deserializeFMUState(blob)
+
+    def getDerivatives(self, dx, n):
+        self.fmu.getContinuousStateDerivatives(dx, n)
+
+    def doStep(self, t, h, noSetFMUStatePriorToCurrentPoint=True):
+        self.fmu.doStep(t, h, noSetFMUStatePriorToCurrentPoint)
+
+
+def fmi_instance(md, folder, interface, name, log):
+    """An instantiated fmpy instance of ``interface`` (``"cs"`` or ``"me"``) of the FMU
+    unzipped in ``folder``, FMI 2.0 or 3.0 as ``md`` says (3.0 under the 2.0 names:
+    :class:`Fmi3AsFmi2`), logging on, its messages appended to ``log``."""
+    identifier = (md.coSimulation if interface == "cs" else md.modelExchange).modelIdentifier
+    common = dict(guid=md.guid, unzipDirectory=folder, modelIdentifier=identifier,
+                  instanceName=name)
+    if md.fmiVersion.startswith("3"):
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
+
+        fmu = (FMU3Slave if interface == "cs" else FMU3Model)(**common)
+        fmu.instantiate(loggingOn=True, logMessage=lambda env, status, category, message:
+                        log.append(f"{status}|{message.decode()}"))
+        return Fmi3AsFmi2(fmu)
+    from fmpy.fmi2 import FMU2Model, FMU2Slave
+
+    fmu = (FMU2Slave if interface == "cs" else FMU2Model)(**common)
+    fmu.instantiate(callbacks=_fmi2_callbacks(log, fmu), loggingOn=True)
+    return fmu
+
+
+def _fmi2_callbacks(log, owner):
+    """FMI 2.0 host callbacks whose logger appends to ``log``, kept alive by ``owner``."""
+    from ctypes import byref
+
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
+    def logger(component, instance, status, category, message):
+        log.append(f"{status}|{message.decode()}")
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))
+    owner.host_callbacks = callbacks  # the host must keep the callbacks alive
+    return callbacks
+
+
 class Slave:
-    """One instance driven through fmpy's low-level FMI 2.0 interface."""
+    """One Co-Simulation instance driven through fmpy's low-level interface (FMI 2.0 or
+    3.0, :func:`fmi_instance`)."""
 
     def __init__(self, fmu, name="instance", unzipped=None, start_values=None):
         from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
 
         self.md = read_model_description(fmu)
         self.dir = unzipped or extract(fmu)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier,
-                             instanceName=name)
         self.log = []
-        self.fmu.instantiate(callbacks=self._callbacks(), loggingOn=True)
+        self.fmu = fmi_instance(self.md, self.dir, "cs", name, self.log)
         self.start(start_values)
-
-    def _callbacks(self):
-        from ctypes import byref
-
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        from fmpy.logging import addLoggerProxy
-
-        def logger(component, instance, status, category, message):
-            self.log.append(f"{status}|{message.decode()}")
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(callbacks))
-        self._keep = callbacks  # the host must keep the callbacks alive
-        return callbacks
 
     def start(self, values=None):
         self.fmu.setupExperiment(startTime=0.0)
@@ -382,18 +445,17 @@ def until_refused(job):
 
 
 def _me_model(fmu, name="me"):
-    """A Model Exchange instance through fmpy's low-level interface, in continuous-time
-    mode; (model, value references by name, model description, logging host)."""
+    """A Model Exchange instance through fmpy's low-level interface (FMI 2.0 or 3.0,
+    :func:`fmi_instance`), in continuous-time mode; (model, value references by name,
+    model description, host whose ``log`` holds the messages)."""
+    from types import SimpleNamespace
+
     from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Model
 
     md = read_model_description(fmu)
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    model = FMU2Model(guid=md.guid, unzipDirectory=extract(fmu),
-                      modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
-    host = Slave.__new__(Slave)  # for its logger only
-    host.log = []
-    model.instantiate(callbacks=host._callbacks(), loggingOn=True)
+    host = SimpleNamespace(log=[])
+    model = fmi_instance(md, extract(fmu), "me", name, host.log)
     model.setupExperiment(startTime=0.0)
     model.enterInitializationMode()
     model.exitInitializationMode()

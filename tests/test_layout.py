@@ -270,11 +270,17 @@ def c_graph(folder: Path) -> dict[str, set[str]]:
             for name, (_, called) in parsed.items()}
 
 
-def test_the_c_model_calls_nothing_of_the_fmi_layer():
+def test_the_c_model_calls_nothing_of_the_fmi_layers():
+    """One model under two generic layers: the model and what the layers share
+    (instance.c) call neither layer; each layer reaches the model through instance.c
+    and calls nothing of the other; everything reaches the host through host.c."""
     graph = c_graph(RUNTIME)
-    assert "fmi2Functions.c" not in graph["model.c"], graph
-    # and the model does reach the host, through its own interface
-    assert "host.c" in graph["model.c"] and "host.c" in graph["fmi2Functions.c"], graph
+    layers = {"fmi2Functions.c", "fmi3Functions.c"}
+    for shared in ("model.c", "instance.c", "stepping.c", "expm.c", "host.c"):
+        assert not graph[shared] & layers, (shared, graph[shared])
+    for layer in layers:
+        assert {"instance.c", "model.c"} & graph[layer] and not graph[layer] & layers, graph
+    assert "host.c" in graph["model.c"] and "host.c" in graph["instance.c"], graph
 
 
 def test_no_call_circle_between_the_c_files():

@@ -20,43 +20,12 @@
  *                                 the derivatives' from VR_DX)
  *
  * Value references (those of the model description): 0 omega, 1.. the forces, then the
- * outputs; VR_OUTPUT0 and the counts come from the command line's model (see below).
+ * outputs (host_common.h: those of the default model).  tests/native/host3.c is the same
+ * host for the FMI 3.0 FMU.
  */
-#define _POSIX_C_SOURCE 199309L
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <math.h>
-#include <time.h>
+#include "host_common.h" /* first: it sets _POSIX_C_SOURCE */
 
 #include "fmi2Functions.h"
-
-#ifdef _WIN32
-#include <windows.h>
-typedef HMODULE Library;
-static Library open_library(const char *path) { return LoadLibraryA(path); }
-static void *library_symbol(Library library, const char *name) {
-    return (void *)GetProcAddress(library, name);
-}
-static void close_library(Library library) { FreeLibrary(library); }
-static const char *library_error(void) { return "LoadLibrary failed"; }
-#else
-#include <dlfcn.h>
-typedef void *Library;
-static Library open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void *library_symbol(Library library, const char *name) { return dlsym(library, name); }
-static void close_library(Library library) { dlclose(library); }
-static const char *library_error(void) { return dlerror(); }
-#endif
-
-#define N_INPUTS 6
-#define N_OUTPUTS 14
-#define VR_OMEGA 0
-#define VR_FORCE 1
-#define VR_OUTPUT 7
-#define STEPS 100
-#define H 1e-4
 
 typedef struct {
     fmi2InstantiateTYPE *instantiate;
@@ -84,17 +53,6 @@ typedef struct {
     fmi2GetDirectionalDerivativeTYPE *get_directional_derivative;
 } ModelExchangeApi;
 
-static int failures = 0;
-
-#define EXPECT(condition, ...)                                   \
-    do {                                                         \
-        if (!(condition)) {                                      \
-            fprintf(stderr, "FAILED: " __VA_ARGS__);             \
-            fprintf(stderr, "\n");                               \
-            failures++;                                          \
-        }                                                        \
-    } while (0)
-
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                    fmi2String category, fmi2String message, ...) {
     (void)env;
@@ -104,15 +62,6 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     vfprintf(stderr, message, args);
     fprintf(stderr, "\n");
     va_end(args);
-}
-
-static void *load(Library library, const char *name) {
-    void *symbol = library_symbol(library, name);
-    if (symbol == NULL) {
-        fprintf(stderr, "missing symbol %s\n", name);
-        exit(2);
-    }
-    return symbol;
 }
 
 static fmi2Component start(const Api *api, const char *name, const char *guid,
@@ -141,16 +90,6 @@ static void run(const Api *api, fmi2Component c, double omega, double force, dou
         EXPECT(api->do_step(c, t + k * H, H, fmi2True) == fmi2OK, "step");
         EXPECT(api->get_real(c, out, N_OUTPUTS, y + k * N_OUTPUTS) == fmi2OK, "get outputs");
     }
-}
-
-static double now(void) {
-#ifdef _WIN32
-    return (double)clock() / CLOCKS_PER_SEC;
-#else
-    struct timespec t;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t); /* CPU time: the machine may be shared */
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-#endif
 }
 
 static int check(const Api *api, const char *guid, const fmi2CallbackFunctions *cb) {

@@ -1,5 +1,10 @@
 """Build the native FMU: generated header + the C runtime, compiled for Linux, Windows
-and macOS, with a model description for Co-Simulation and Model Exchange.
+and macOS, with a model description for Co-Simulation and Model Exchange, for FMI 2.0
+(the default) or FMI 3.0.
+
+One C model (``model.c``, ``instance.c`` and the stepping code) serves both versions;
+each FMU ships it with one generic layer, ``fmi2Functions.c`` or ``fmi3Functions.c``,
+and the FMI headers of its version (fmpy's copies).
 
 Pipeline: :func:`~.checked_table` (the speed table at the default step, checked over a
 fine speed grid against the exact step; the build fails when it misses the tolerance)
@@ -41,32 +46,65 @@ from ..options import (FmuOptions, TableCheck, checked_table, default_step, iden
 from .header import HeaderData, model_header, variables
 
 RUNTIME = Path(__file__).with_name("runtime")
-C_SOURCES = ("fmi2Functions.c", "host.c", "model.c", "stepping.c", "expm.c")
-C_HEADERS = ("host.h", "model.h", "stepping.h", "stepping_kernels.h", "expm.h")
-FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: The model's C files, the same in an FMU of either FMI version.
+MODEL_SOURCES = ("instance.c", "host.c", "model.c", "stepping.c", "expm.c")
+C_HEADERS = ("instance.h", "host.h", "model.h", "stepping.h", "stepping_kernels.h",
+             "expm.h")
+#: Each FMI version's generic layer and the standard's headers it includes.
+FMI_LAYERS = {2: "fmi2Functions.c", 3: "fmi3Functions.c"}
+FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+               3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+FMI_VERSIONS = tuple(FMI_LAYERS)
+#: Every C file of the runtime.
+C_SOURCES = (*FMI_LAYERS.values(), *MODEL_SOURCES)
 GENERATED_HEADER = "model_data.h"
 DESCRIPTION = "Rotating railway wheelset: reduced finite-element model, exact ZOH steps"
-LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi2Warning status."),
-                  ("logStatusDiscard", "Log messages with fmi2Discard status."),
-                  ("logStatusError", "Log messages with fmi2Error status."),
-                  ("logStatusFatal", "Log messages with fmi2Fatal status."),
+LOG_CATEGORIES = (("logStatusWarning", "Log messages with {fmi}Warning status."),
+                  ("logStatusDiscard", "Log messages with {fmi}Discard status."),
+                  ("logStatusError", "Log messages with {fmi}Error status."),
+                  ("logStatusFatal", "Log messages with {fmi}Fatal status."),
                   ("logAll", "Log all messages."))
+
+
+def c_sources(fmi_version: int = 2) -> tuple[str, ...]:
+    """The C files an FMU of ``fmi_version`` compiles and ships."""
+    return (FMI_LAYERS[fmi_version], *MODEL_SOURCES)
+
+
+def fmi_identifier(identifier: str, fmi_version: int = 2) -> str:
+    """The model identifier of the FMU of ``fmi_version``: the FMI 2.0 FMU's, and for
+    FMI 3.0 that with ``Fmi3`` appended, so that both load into one process.
+
+    Examples
+    --------
+    >>> fmi_identifier("WheelsetRu1sh"), fmi_identifier("WheelsetRu1sh", 3)
+    ('WheelsetRu1sh', 'WheelsetRu1shFmi3')
+    """
+    if fmi_version not in FMI_LAYERS:
+        raise ValueError(f"FMI version: expected one of {FMI_VERSIONS}, found {fmi_version!r}")
+    return identifier if fmi_version == 2 else f"{identifier}Fmi{fmi_version}"
 
 
 @dataclass(frozen=True)
 class Target:
-    """A platform of the FMU: its folder under ``binaries/``, the compiler's target
-    triple and the shared library's suffix."""
+    """A platform of the FMU: its folder under ``binaries/`` (FMI 2.0's name; FMI 3.0
+    names it by its platform tuple), the compiler's target triple and the shared
+    library's suffix."""
 
     platform: str
     triple: str
     suffix: str
+    fmi3_platform: str
+
+    def folder(self, fmi_version: int = 2) -> str:
+        """The folder under ``binaries/`` in an FMU of ``fmi_version``."""
+        return self.platform if fmi_version == 2 else self.fmi3_platform
 
 
 #: x86_64 Linux against glibc 2.17 (loads on old distributions too), Windows, macOS.
-TARGETS = (Target("linux64", "x86_64-linux-gnu.2.17", ".so"),
-           Target("win64", "x86_64-windows-gnu", ".dll"),
-           Target("darwin64", "x86_64-macos", ".dylib"))
+TARGETS = (Target("linux64", "x86_64-linux-gnu.2.17", ".so", "x86_64-linux"),
+           Target("win64", "x86_64-windows-gnu", ".dll", "x86_64-windows"),
+           Target("darwin64", "x86_64-macos", ".dylib", "x86_64-darwin"))
 
 
 @dataclass(frozen=True)
@@ -77,6 +115,8 @@ class NativeOptions:
     ----------
     platforms : tuple of str
         Which of :data:`TARGETS` to compile.
+    fmi_version : int
+        2 (FMI 2.0) or 3 (FMI 3.0).
     table_grid : int
         Speeds of the build-time check of the speed table, evenly over the range.
     table_tolerance : float
@@ -86,6 +126,7 @@ class NativeOptions:
     """
 
     platforms: tuple[str, ...] = ("linux64", "win64", "darwin64")
+    fmi_version: int = 2
     table_grid: int = 2001
     table_tolerance: float = TABLE_TOLERANCE
     cflags: tuple[str, ...] = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror",
@@ -113,26 +154,27 @@ def state_nominals(reduced: ReducedModel, h: float, steps: int = 2000,
     return largest
 
 
-def fmi_header_folder() -> Path:
-    """fmpy's copy of the FMI 2.0 headers."""
+def fmi_header_folder(fmi_version: int = 2) -> Path:
+    """fmpy's copy of the FMI headers of ``fmi_version``."""
     import fmpy
 
     folder = Path(fmpy.__file__).parent / "c-code"
-    missing = [h for h in FMI_HEADERS if not (folder / h).is_file()]
+    missing = [h for h in FMI_HEADERS[fmi_version] if not (folder / h).is_file()]
     if missing:
         raise FmuBuildError(f"FMI headers {missing} not found in {folder}")
     return folder
 
 
-def write_sources(folder: Path, header: str) -> list[Path]:
-    """The C runtime, the FMI headers and the generated header in ``folder``."""
+def write_sources(folder: Path, header: str, fmi_version: int = 2) -> list[Path]:
+    """The C runtime with the layer of ``fmi_version``, its FMI headers and the
+    generated header in ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
     written = []
-    for name in C_SOURCES + C_HEADERS:
+    for name in c_sources(fmi_version) + C_HEADERS:
         written.append(folder / name)
         written[-1].write_bytes((RUNTIME / name).read_bytes())
-    fmi = fmi_header_folder()
-    for name in FMI_HEADERS:
+    fmi = fmi_header_folder(fmi_version)
+    for name in FMI_HEADERS[fmi_version]:
         written.append(folder / name)
         written[-1].write_bytes((fmi / name).read_bytes())
     written.append(folder / GENERATED_HEADER)
@@ -148,7 +190,8 @@ def compiler() -> list[str]:
 def compile_binaries(sources: Path, binaries: Path, identifier: str,
                      options: NativeOptions = NativeOptions()) -> dict[str, Path]:
     """Compile the runtime in ``sources`` for every platform of ``options``, in
-    parallel; ``{platform: shared library}``.
+    parallel; ``{platform: shared library}`` (platforms as in ``options``, the
+    libraries in the folders of its FMI version).
 
     Raises
     ------
@@ -159,10 +202,12 @@ def compile_binaries(sources: Path, binaries: Path, identifier: str,
     for target in TARGETS:
         if target.platform not in options.platforms:
             continue
-        out = binaries / target.platform / f"{identifier}{target.suffix}"
+        out = (binaries / target.folder(options.fmi_version)
+               / f"{identifier}{target.suffix}")
         out.parent.mkdir(parents=True, exist_ok=True)
         command = (compiler() + ["-target", target.triple, "-shared", *options.cflags,
-                                 "-o", str(out)] + [str(sources / c) for c in C_SOURCES]
+                                 "-o", str(out)]
+                   + [str(sources / c) for c in c_sources(options.fmi_version)]
                    + (["-fPIC", "-lm"] if target.platform != "win64" else [])
                    + ([f"-Wl,-install_name,@rpath/{out.name}"]
                       if target.platform == "darwin64" else []))
@@ -182,19 +227,114 @@ def compile_binaries(sources: Path, binaries: Path, identifier: str,
     return built
 
 
-def model_description(reduced: ReducedModel, identifier: str, guid: str, step: float,
-                      options: FmuOptions = FmuOptions(), description: str = "") -> bytes:
-    """The model description: the pythonfmu FMU's variables, units, model structure and
-    default experiment, and for Model Exchange the states and their derivatives;
-    ``ModelExchange`` and ``CoSimulation`` with ``needsExecutionTool="false"`` and the
-    source files."""
+@dataclass(frozen=True)
+class _Entry:
+    """One variable of the model description, in either FMI version's terms."""
+
+    name: str
+    value_reference: int
+    kind: str  #: as :class:`~wheelset.fmu.native.header.Variable`
+    attributes: dict  #: name, valueReference, description, causality, variability, initial
+    values: dict  #: unit, min, max, start (FMI 2.0: of the ``Real`` child)
+
+
+def _entries(reduced: ReducedModel, options: FmuOptions) -> list[_Entry]:
+    """The variables of the native FMU, with the attributes both versions give them."""
+    info = variable_info(reduced)
+    starts = {"damping_mass_coefficient": reduced.damping_mass_coefficient,
+              "damping_stiffness_coefficient": reduced.damping_stiffness_coefficient}
+    entries = []
+    for var in variables(reduced):
+        attrs = dict(name=var.name, valueReference=str(var.value_reference))
+        values = {}
+        if var.kind in ("omega", "input", "output", "parameter"):
+            attrs["description"] = info[var.name]["description"]
+            values["unit"] = info[var.name]["unit"]
+        if var.kind in ("omega", "input"):
+            attrs.update(causality="input", variability="continuous")
+            values["start"] = "0"
+            if var.kind == "omega":
+                values.update(omega_bounds(reduced, options))
+        elif var.kind == "output":
+            attrs.update(causality="output", variability="continuous")
+        elif var.kind == "parameter":
+            attrs.update(causality="parameter", variability="tunable")
+            value = float(starts[var.name])
+            values["start"] = str(int(value)) if value.is_integer() else repr(value)
+        elif var.kind == "state":
+            attrs.update(description="state of the reduced model: generalised coordinate "
+                                     "of the Ritz basis, then its rate",
+                         causality="local", variability="continuous", initial="exact")
+            values["start"] = "0"
+        else:
+            attrs.update(description=f"time derivative of {var.name[4:-1]}",
+                         causality="local", variability="continuous")
+        entries.append(_Entry(var.name, var.value_reference, var.kind, attrs, values))
+    return entries
+
+
+def _direct_dependencies(reduced: ReducedModel, options: FmuOptions) -> dict[str, list[str]]:
+    """Each output -> the variables it depends on directly, ``y = C x + D u``: the
+    inputs with ``D != 0`` (as the pythonfmu FMU lists them) and, for Model Exchange,
+    the states with ``C != 0``.
+
+    At initialization too an output is ``C x0 + D u``: the same knowns (the states'
+    start values and the feedthrough inputs).  Without the dependencies a host must
+    assume an output depends on every known, inputs included, and finds an algebraic
+    loop wherever a component closes the loop through its own feedthrough.
+    """
+    depends = output_dependencies(reduced, options.feedthrough_tolerance)
+    states = [v.name for v in variables(reduced) if v.kind == "state"]
+    return {name: depends[name] + [states[j] for j in np.flatnonzero(reduced.C[i])]
+            for i, name in enumerate(reduced.output_names)}
+
+
+def _header_elements(root: ET.Element, reduced: ReducedModel, identifier: str, step: float,
+                     options: FmuOptions, fmi_version: int, units: set[str]) -> None:
+    """``UnitDefinitions``, ``LogCategories`` and ``DefaultExperiment``."""
+    unit_definitions = ET.SubElement(root, "UnitDefinitions")
+    for unit in sorted(units):
+        ET.SubElement(ET.SubElement(unit_definitions, "Unit", name=unit), "BaseUnit",
+                      {k: str(v) for k, v in BASE_UNITS[unit].items()})
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES:
+        ET.SubElement(categories, "Category", name=name,
+                      description=text.format(fmi=f"fmi{fmi_version}"))
+    ET.SubElement(root, "DefaultExperiment",
+                  default_experiment(step, options.experiment_steps, options.tolerance))
+
+
+def _root(fmi_version: str, identifier: str, description: str, **identity) -> ET.Element:
+    """``fmiModelDescription`` with its attributes; ``identity`` the GUID (FMI 2.0) or the
+    instantiation token (FMI 3.0)."""
     now = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0)
-    root = ET.Element("fmiModelDescription", dict(
-        fmiVersion="2.0", modelName=identifier, guid=guid,
-        description=description or DESCRIPTION, author="wheelset",
-        generationTool=f"wheelset {__version__} (native)",
+    return ET.Element("fmiModelDescription", dict(
+        fmiVersion=fmi_version, modelName=identifier, **identity,
+        description=description or DESCRIPTION,
+        author="wheelset", generationTool=f"wheelset {__version__} (native)",
         generationDateAndTime=now.isoformat().replace("+00:00", "Z"),
-        variableNamingConvention="structured", numberOfEventIndicators="0"))
+        variableNamingConvention="structured",
+        **({"numberOfEventIndicators": "0"} if fmi_version == "2.0" else {})))
+
+
+def model_description(reduced: ReducedModel, identifier: str, guid: str, step: float,
+                      options: FmuOptions = FmuOptions(), description: str = "",
+                      fmi_version: int = 2) -> bytes:
+    """The model description of ``fmi_version``: the pythonfmu FMU's variables, units,
+    model structure and default experiment, and for Model Exchange the states and their
+    derivatives; ``ModelExchange`` and ``CoSimulation`` with ``needsExecutionTool="false"``
+    and (FMI 2.0) the source files.
+
+    FMI 3.0 (:func:`_fmi3_description`) names the same variables with the same value
+    references, units and dependencies; it adds the independent variable ``time``
+    (value reference one past the model's, as ``fmi3Functions.c`` expects) and carries
+    ``guid`` as the instantiation token.
+    """
+    if fmi_version == 3:
+        return _fmi3_description(reduced, identifier, guid, step, options, description)
+    if fmi_version != 2:
+        raise ValueError(f"FMI version: expected one of {FMI_VERSIONS}, found {fmi_version!r}")
+    root = _root("2.0", identifier, description, guid=guid)
     common = dict(modelIdentifier=identifier, needsExecutionTool="false",
                   canBeInstantiatedOnlyOncePerProcess="false",
                   canNotUseMemoryManagementFunctions="false", canGetAndSetFMUstate="true",
@@ -205,97 +345,125 @@ def model_description(reduced: ReducedModel, identifier: str, guid: str, step: f
         maxOutputDerivativeOrder="0"))
     for kind in (me, cs):
         files = ET.SubElement(kind, "SourceFiles")
-        for name in C_SOURCES:
+        for name in c_sources(2):
             ET.SubElement(files, "File", name=name)
-    info = variable_info(reduced)
-    units = ET.SubElement(root, "UnitDefinitions")
-    for unit in sorted({v["unit"] for v in info.values()}):
-        ET.SubElement(ET.SubElement(units, "Unit", name=unit), "BaseUnit",
-                      {k: str(v) for k, v in BASE_UNITS[unit].items()})
-    categories = ET.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES:
-        ET.SubElement(categories, "Category", name=name, description=text)
-    ET.SubElement(root, "DefaultExperiment",
-                  default_experiment(step, options.experiment_steps, options.tolerance))
+    entries = _entries(reduced, options)
+    _header_elements(root, reduced, identifier, step, options, 2,
+                     {e.values["unit"] for e in entries if "unit" in e.values})
     model_variables = ET.SubElement(root, "ModelVariables")
-    index = {}
-    starts = {"damping_mass_coefficient": reduced.damping_mass_coefficient,
-              "damping_stiffness_coefficient": reduced.damping_stiffness_coefficient}
-    state_index = {}
-    for i, var in enumerate(variables(reduced)):
-        index[var.name] = str(i + 1)
-        attrs = dict(name=var.name, valueReference=str(var.value_reference))
-        real = {}
-        if var.kind in ("omega", "input", "output", "parameter"):
-            attrs["description"] = info[var.name]["description"]
-            real["unit"] = info[var.name]["unit"]
-        if var.kind in ("omega", "input"):
-            attrs.update(causality="input", variability="continuous")
-            real["start"] = "0"
-            if var.kind == "omega":
-                real.update(omega_bounds(reduced, options))
-        elif var.kind == "output":
-            attrs.update(causality="output", variability="continuous")
-        elif var.kind == "parameter":
-            attrs.update(causality="parameter", variability="tunable")
-            value = float(starts[var.name])
-            real["start"] = str(int(value)) if value.is_integer() else repr(value)
-        elif var.kind == "state":
-            state_index[var.name] = str(i + 1)
-            attrs.update(description="state of the reduced model: generalised coordinate "
-                                     "of the Ritz basis, then its rate",
-                         causality="local", variability="continuous", initial="exact")
-            real["start"] = "0"
-        else:
-            state = var.name[4:-1]
-            attrs.update(description=f"time derivative of {state}", causality="local",
-                         variability="continuous")
-            real["derivative"] = state_index[state]
-        sv = ET.SubElement(model_variables, "ScalarVariable", attrs)
+    index = {e.name: str(i + 1) for i, e in enumerate(entries)}
+    for e in entries:
+        real = dict(e.values)
+        if e.kind == "derivative":
+            real["derivative"] = index[e.name[4:-1]]
+        sv = ET.SubElement(model_variables, "ScalarVariable", e.attributes)
         ET.SubElement(sv, "Real", {k: real[k] for k in ("unit", "min", "max", "start",
                                                          "derivative") if k in real})
     structure = ET.SubElement(root, "ModelStructure")
-    depends = output_dependencies(reduced, options.feedthrough_tolerance)
     outputs = ET.SubElement(structure, "Outputs")
     derivatives = ET.SubElement(structure, "Derivatives")
     initial = ET.SubElement(structure, "InitialUnknowns")
-    states = [v.name for v in variables(reduced) if v.kind == "state"]
-    output_refs = {}
-    for i, name in enumerate(reduced.output_names):
-        # y = C x + D u: the inputs with D != 0 (as the pythonfmu FMU lists them), and for
-        # Model Exchange the states with C != 0
-        refs = [index[d] for d in depends[name]]
-        refs += [index[states[j]] for j in np.flatnonzero(reduced.C[i])]
-        output_refs[name] = " ".join(sorted(refs, key=int))
-        kinds = " ".join("constant" for _ in refs)
-        ET.SubElement(outputs, "Unknown", index=index[name], dependencies=output_refs[name],
-                      dependenciesKind=kinds)
-    for var in variables(reduced):
-        if var.kind == "derivative":
-            ET.SubElement(derivatives, "Unknown", index=index[var.name])
-    # At initialization too an output is C x0 + D u: the same knowns (the states' start
-    # values and the feedthrough inputs).  Without the attribute a host must assume it
-    # depends on every known, inputs included, and finds an algebraic loop wherever a
-    # component closes the loop through its own feedthrough.
-    for name in reduced.output_names:
-        ET.SubElement(initial, "Unknown", index=index[name], dependencies=output_refs[name])
-    for var in variables(reduced):
-        if var.kind == "derivative":
-            ET.SubElement(initial, "Unknown", index=index[var.name])
+    dependencies = {name: " ".join(sorted((index[d] for d in depends), key=int))
+                    for name, depends in _direct_dependencies(reduced, options).items()}
+    for name, refs in dependencies.items():
+        ET.SubElement(outputs, "Unknown", index=index[name], dependencies=refs,
+                      dependenciesKind=" ".join("constant" for _ in refs.split()))
+    derivative_names = [e.name for e in entries if e.kind == "derivative"]
+    for name in derivative_names:
+        ET.SubElement(derivatives, "Unknown", index=index[name])
+    for name, refs in dependencies.items():
+        ET.SubElement(initial, "Unknown", index=index[name], dependencies=refs)
+    for name in derivative_names:
+        ET.SubElement(initial, "Unknown", index=index[name])
     return in_schema_order(root)
 
 
-def _quiet_callbacks():
-    """fmpy host callbacks whose logger drops the speed warnings of the check."""
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+def _fmi3_description(reduced: ReducedModel, identifier: str, token: str, step: float,
+                      options: FmuOptions, description: str) -> bytes:
+    """The FMI 3.0 model description (:func:`model_description`), its elements in the
+    schema's order."""
+    root = _root("3.0", identifier, description, instantiationToken=token)
+    common = dict(modelIdentifier=identifier, needsExecutionTool="false",
+                  canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
+                  canSerializeFMUState="true", providesDirectionalDerivatives="true",
+                  providesAdjointDerivatives="false", providesPerElementDependencies="false")
+    ET.SubElement(root, "ModelExchange", dict(common, needsCompletedIntegratorStep="true",
+                                              providesEvaluateDiscreteStates="false"))
+    ET.SubElement(root, "CoSimulation", dict(
+        common, canHandleVariableCommunicationStepSize="true", maxOutputDerivativeOrder="0",
+        providesIntermediateUpdate="false", mightReturnEarlyFromDoStep="false",
+        canReturnEarlyAfterIntermediateUpdate="false", hasEventMode="false"))
+    entries = _entries(reduced, options)
+    _header_elements(root, reduced, identifier, step, options, 3,
+                     {e.values["unit"] for e in entries if "unit" in e.values} | {"s"})
+    model_variables = ET.SubElement(root, "ModelVariables")
+    ET.SubElement(model_variables, "Float64", dict(
+        name="time", valueReference=str(len(entries)), description="simulation time",
+        causality="independent", variability="continuous", unit="s"))
+    ref = {e.name: str(e.value_reference) for e in entries}
+    for e in entries:
+        attributes = {**e.attributes, **e.values}
+        if e.kind == "derivative":
+            attributes["derivative"] = ref[e.name[4:-1]]
+        ET.SubElement(model_variables, "Float64", attributes)
+    structure = ET.SubElement(root, "ModelStructure")
+    dependencies = {name: " ".join(sorted((ref[d] for d in depends), key=int))
+                    for name, depends in _direct_dependencies(reduced, options).items()}
+    for name, refs in dependencies.items():
+        ET.SubElement(structure, "Output", valueReference=ref[name], dependencies=refs,
+                      dependenciesKind=" ".join("constant" for _ in refs.split()))
+    derivative_names = [e.name for e in entries if e.kind == "derivative"]
+    for name in derivative_names:
+        ET.SubElement(structure, "ContinuousStateDerivative", valueReference=ref[name])
+    for name, refs in dependencies.items():
+        ET.SubElement(structure, "InitialUnknown", valueReference=ref[name],
+                      dependencies=refs)
+    for name in derivative_names:
+        ET.SubElement(structure, "InitialUnknown", valueReference=ref[name])
+    ET.indent(root, "  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(lambda *args: None)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    return callbacks
+
+class _QuietSlave:
+    """A co-simulation instance of the FMU in ``folder`` (FMI 2.0 or 3.0, as its model
+    description says) whose logger drops the speed warnings of the check; ``set``,
+    ``get`` and ``step`` the same for both versions."""
+
+    def __init__(self, folder: str, md):
+        from fmpy import calloc, free
+
+        common = dict(guid=md.guid, unzipDirectory=folder,
+                      modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName="build_check")
+        if md.fmiVersion.startswith("3"):
+            from fmpy.fmi3 import FMU3Slave
+
+            self.slave = FMU3Slave(**common)
+            self.slave.instantiate(logMessage=lambda *args: None)
+            self.slave.enterInitializationMode(startTime=0.0)
+            self.set, self.get = self.slave.setFloat64, self.slave.getFloat64
+        else:
+            from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
+                                   fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                                   fmi2CallbackLoggerTYPE)
+
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = fmi2CallbackLoggerTYPE(lambda *args: None)
+            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            self.slave = FMU2Slave(**common)
+            self.slave.instantiate(callbacks=callbacks)
+            self.slave.setupExperiment(startTime=0.0)
+            self.slave.enterInitializationMode()
+            self.set, self.get = self.slave.setReal, self.slave.getReal
+        self.slave.exitInitializationMode()
+
+    def step(self, h: float) -> None:
+        self.slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
+
+    def close(self) -> None:
+        self.slave.terminate()
+        self.slave.freeInstance()
 
 
 @dataclass(frozen=True)
@@ -328,7 +496,6 @@ def check_binary_steps(fmu: Path, reduced: ReducedModel, h: float, limit: float,
         When a step differs from the exact step by more than ``tolerance`` relative.
     """
     from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
 
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -343,21 +510,13 @@ def check_binary_steps(fmu: Path, reduced: ReducedModel, h: float, limit: float,
     rng = np.random.default_rng(8)
     worst = 0.0
     with tempfile.TemporaryDirectory(prefix="wheelset_check_") as tmp:
-        folder = extract(str(fmu), unzipdir=tmp)
-        slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
-                          modelIdentifier=md.coSimulation.modelIdentifier,
-                          instanceName="build_check")
-        slave.instantiate(callbacks=_quiet_callbacks())
+        slave = _QuietSlave(extract(str(fmu), unzipdir=tmp), md)
         try:
-            slave.setupExperiment(startTime=0.0)
-            slave.enterInitializationMode()
-            slave.exitInitializationMode()
             for model, speed, parameters in cases:
                 worst = max(worst, _binary_step_error(slave, vr, model, speed, parameters,
                                                       h, rng))
-            slave.terminate()
         finally:
-            slave.freeInstance()
+            slave.close()
     if not worst <= tolerance:
         raise FmuBuildError(f"{fmu}: the compiled binary's steps differ from the exact steps "
                             f"by {worst:.2e} relative over {len(cases)} cases (tolerance "
@@ -384,13 +543,24 @@ def _binary_step_error(slave, vr, model: ReducedModel, speed: float, parameters:
     expected = e[:n, :n] @ x0 + e[:n, n:] @ u0
     worst = 0.0
     for _ in range(2):
-        slave.setReal([vr[name] for name in names] + states, values + list(x0))
-        slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
-        got = np.array(slave.getReal(states))
+        slave.set([vr[name] for name in names] + states, values + list(x0))
+        slave.step(h)
+        got = np.array(slave.get(states))
         for part in (slice(0, half), slice(half, None)):
             scale = np.abs(expected[part]).max()
             worst = max(worst, np.abs(got[part] - expected[part]).max() / scale)
     return worst
+
+
+def build_description(identifier: str) -> bytes:
+    """``sources/buildDescription.xml`` of an FMI 3.0 FMU: how to compile its sources."""
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    configuration = ET.SubElement(root, "BuildConfiguration", modelIdentifier=identifier)
+    files = ET.SubElement(configuration, "SourceFileSet", language="C99")
+    for name in c_sources(3):
+        ET.SubElement(files, "SourceFile", name=name)
+    ET.indent(root, "  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
 def model_guid(header: str) -> str:
@@ -414,6 +584,8 @@ def build_native_fmu(reduced: ReducedModel, target: str | Path, description: str
     """
 
     _, identifier = identifiers(reduced.metadata.get("model_name", ""))
+    version = native.fmi_version
+    identifier = fmi_identifier(identifier, version)
     step = default_step(reduced, options.samples_per_period)
     check = checked_table(reduced, step, native.table_grid, native.table_tolerance)
     limit = speed_limit(reduced, options)
@@ -421,18 +593,21 @@ def build_native_fmu(reduced: ReducedModel, target: str | Path, description: str
                       nominals=state_nominals(reduced, step), speed_limit=limit)
     guid = model_guid(model_header(reduced, data))
     header = model_header(reduced, HeaderData(**{**data.__dict__, "guid": guid}))
-    xml = model_description(reduced, identifier, guid, step, options, description)
+    xml = model_description(reduced, identifier, guid, step, options, description, version)
     with tempfile.TemporaryDirectory(prefix="wheelset_native_") as tmp:
         work = Path(tmp)
-        sources = write_sources(work / "sources", header)
+        sources = write_sources(work / "sources", header, version)
         binaries = compile_binaries(work / "sources", work / "binaries", identifier, native)
         with atomic_path(target) as tmp_fmu:
             with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
                 z.writestr("modelDescription.xml", xml)
                 for path in sources:
                     z.write(path, f"sources/{path.name}")
-                for folder, path in binaries.items():
-                    z.write(path, f"binaries/{folder}/{path.name}")
+                if version == 3:
+                    z.writestr("sources/buildDescription.xml",
+                               build_description(identifier))
+                for path in binaries.values():
+                    z.write(path, f"binaries/{path.parent.name}/{path.name}")
             check_model_description(tmp_fmu, target)
             if "linux64" in binaries and sys.platform == "linux" and host_platform.machine() in (
                     "x86_64", "AMD64"):

@@ -12,14 +12,14 @@
 
 /* ------------------------------------------------------------------ workspace */
 
-fmi2Status model_initialize(ModelInstance *instance) {
+Status model_initialize(ModelInstance *instance) {
     const size_t doubles = step_work_doubles(N_STATES, N_INPUTS);
     instance->work_doubles = allocate(&instance->host, doubles, sizeof(double));
     instance->work_ints = allocate(&instance->host, N_AUGMENTED, sizeof(int));
     if (instance->work_doubles == NULL || instance->work_ints == NULL) {
-        log_message(&instance->host, fmi2Error, "logStatusError",
-                    "out of memory: the host's allocateMemory returned NULL");
-        return fmi2Error;
+        log_message(&instance->host, StatusError, "logStatusError",
+                    "out of memory for the instance's workspace");
+        return StatusError;
     }
     step_work_init(&instance->work, N_STATES, N_INPUTS, instance->work_doubles,
                    instance->work_ints);
@@ -32,7 +32,7 @@ fmi2Status model_initialize(ModelInstance *instance) {
         for (int j = 0; j < N_STATES; j++) instance->CT[j * N_OUTPUTS + i] = C[i * N_STATES + j];
         for (int j = 0; j < N_INPUTS; j++) instance->DT[j * N_OUTPUTS + i] = D[i * N_INPUTS + j];
     }
-    return fmi2OK;
+    return StatusOK;
 }
 
 static void drop_tables(ModelInstance *instance) {
@@ -91,7 +91,7 @@ static void use_damping(ModelInstance *instance) {
         }
     }
     if (instance->damped_valid)
-        log_message(&instance->host, fmi2OK, "logAll",
+        log_message(&instance->host, StatusOK, "logAll",
                     "damping a = %g 1/s, b = %g s: A0, A1 re-derived, speed tables dropped",
                     a, b);
     instance->damped_a = a;
@@ -143,7 +143,7 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
     for (int degree = TABLE_DEGREE; degree <= SPEED_TABLE_MAX_DEGREE; degree += 2) {
         double *c = allocate(&instance->host, (size_t)(degree + 1) * PHI_SIZE, sizeof(double));
         if (c == NULL) {
-            log_message(&instance->host, fmi2Warning, "logStatusWarning",
+            log_message(&instance->host, StatusWarning, "logStatusWarning",
                         "out of memory for a speed table: every step is a matrix exponential");
             break;
         }
@@ -156,7 +156,7 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
         error = speed_table_error(&instance->system, &slot->table, &instance->work);
         if (error >= 0.0 && error <= TABLE_TOLERANCE) {
             slot->owned = c;
-            log_message(&instance->host, fmi2OK, "logAll",
+            log_message(&instance->host, StatusOK, "logAll",
                         "speed table for h = %.17g s: degree %d, worst relative error %.1e "
                         "at %d check speeds, built in %.1f ms",
                         h, degree, error, degree + 2,
@@ -168,7 +168,7 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
     }
     slot->table.coefficients = NULL;
     if (!instance->table_failed_logged) {
-        log_message(&instance->host, fmi2Warning, "logStatusWarning",
+        log_message(&instance->host, StatusWarning, "logStatusWarning",
                     "no speed table for h = %.17g s meets the relative accuracy %g (last "
                     "error %.1e): every step at a new speed is a matrix exponential",
                     h, TABLE_TOLERANCE, error);
@@ -241,7 +241,7 @@ static void warn_speed(ModelInstance *instance, const double *phi) {
     const double speed = fabs(v->omega);
     const bool over = speed > SPEED_MAX * (1.0 + SPEED_TOLERANCE);
     if (over && !v->over_speed)
-        log_message(&instance->host, fmi2Warning, "logStatusWarning",
+        log_message(&instance->host, StatusWarning, "logStatusWarning",
                     "omega = %g rad/s is above the model's speed range |omega| <= %g rad/s: "
                     "results are extrapolated", v->omega, SPEED_MAX);
     v->over_speed = over;
@@ -263,12 +263,12 @@ static void warn_speed(ModelInstance *instance, const double *phi) {
     }
     if (unstable && !v->unstable) {
         if (instance->threshold_known)
-            log_message(&instance->host, fmi2Warning, "logStatusWarning",
+            log_message(&instance->host, StatusWarning, "logStatusWarning",
                         "omega = %g rad/s: the model is unstable there (above its stability "
                         "threshold %g rad/s); its response grows without bound",
                         v->omega, STABILITY_THRESHOLD);
         else
-            log_message(&instance->host, fmi2Warning, "logStatusWarning",
+            log_message(&instance->host, StatusWarning, "logStatusWarning",
                         "omega = %g rad/s: the model is unstable there (with the damping "
                         "parameters set); its response grows without bound", v->omega);
     }
@@ -316,7 +316,7 @@ void model_check_speed(ModelInstance *instance) {
     warn_speed(instance, NULL);
 }
 
-fmi2Status model_derivatives(ModelInstance *instance, fmi2Real *dx) {
+Status model_derivatives(ModelInstance *instance, double *dx) {
     use_damping(instance);
     const ModelValues *v = &instance->values;
     for (int i = 0; i < N_STATES; i++) {
@@ -327,20 +327,20 @@ fmi2Status model_derivatives(ModelInstance *instance, fmi2Real *dx) {
         dx[i] = sum;
     }
     if (!all_finite(dx, N_STATES)) {
-        log_message(&instance->host, fmi2Error, "logStatusError",
+        log_message(&instance->host, StatusError, "logStatusError",
                     "derivatives at t = %g s, omega = %g rad/s are not finite numbers: %s",
                     v->time, v->omega,
                     overflow_cause(instance, "the state or the inputs set are too large for "
                                              "double precision (an explicit integrator "
                                              "diverges above its stable step size)"));
-        return fmi2Error;
+        return StatusError;
     }
-    return fmi2OK;
+    return StatusOK;
 }
 
 /* Which known a value reference is: a state, an input or the speed; -1 otherwise. */
 enum { KNOWN_STATE, KNOWN_INPUT, KNOWN_OMEGA };
-static int known_kind(fmi2ValueReference vr, int *index) {
+static int known_kind(ValueReference vr, int *index) {
     if (vr >= VR_STATES && vr < VR_STATES + N_STATES) {
         *index = (int)(vr - VR_STATES);
         return KNOWN_STATE;
@@ -360,19 +360,19 @@ static int known_kind(fmi2ValueReference vr, int *index) {
  * values, applied to a seed: dv = sum_k d(unknown)/d(known_k) seed_k.  The partials are
  * the matrices' entries, and d(x')/d(omega) = A1 x (the outputs do not depend on the
  * speed). */
-fmi2Status model_directional_derivative(ModelInstance *instance, fmi2ValueReference unknown,
-                                        const fmi2ValueReference known[], size_t n_known,
-                                        const fmi2Real seed[], fmi2Real *value) {
+Status model_directional_derivative(ModelInstance *instance, ValueReference unknown,
+                                        const ValueReference known[], size_t n_known,
+                                        const double seed[], double *value) {
     use_damping(instance);
     const ModelValues *v = &instance->values;
     const bool derivative = unknown >= VR_DERIVATIVES && unknown < VR_DERIVATIVES + N_STATES;
     const bool output = unknown >= VR_OUTPUTS && unknown < VR_OUTPUTS + N_OUTPUTS;
     if (!derivative && !output) {
-        log_message(&instance->host, fmi2Error, "logStatusError",
-                    "fmi2GetDirectionalDerivative: unknown %s (value reference %u): expected "
+        log_message(&instance->host, StatusError, "logStatusError",
+                    "directional derivative: unknown %s (value reference %u): expected "
                     "an output or a state derivative",
                     unknown < N_VARIABLES ? VARIABLE_NAMES[unknown] : "?", (unsigned)unknown);
-        return fmi2Error;
+        return StatusError;
     }
     const int i = (int)(unknown - (derivative ? VR_DERIVATIVES : VR_OUTPUTS));
     double sum = 0.0;
@@ -381,12 +381,12 @@ fmi2Status model_directional_derivative(ModelInstance *instance, fmi2ValueRefere
         const int kind = known_kind(known[k], &j);
         double partial;
         if (kind < 0) {
-            log_message(&instance->host, fmi2Error, "logStatusError",
-                        "fmi2GetDirectionalDerivative: known %s (value reference %u): "
+            log_message(&instance->host, StatusError, "logStatusError",
+                        "directional derivative: known %s (value reference %u): "
                         "expected a state, an input or omega",
                         known[k] < N_VARIABLES ? VARIABLE_NAMES[known[k]] : "?",
                         (unsigned)known[k]);
-            return fmi2Error;
+            return StatusError;
         }
         if (derivative && kind == KNOWN_STATE) {
             partial = instance->A0[i * N_STATES + j] + v->omega * instance->A1[i * N_STATES + j];
@@ -405,10 +405,10 @@ fmi2Status model_directional_derivative(ModelInstance *instance, fmi2ValueRefere
         sum += partial * seed[k];
     }
     *value = sum;
-    return fmi2OK;
+    return StatusOK;
 }
 
-fmi2Status model_get_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Real *value) {
+Status model_get_real(ModelInstance *instance, ValueReference vr, double *value) {
     ModelValues *v = &instance->values;
     if (vr == VR_OMEGA) {
         *value = v->omega;
@@ -425,40 +425,40 @@ fmi2Status model_get_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
         *value = v->x[vr - VR_STATES];
     } else if (vr >= VR_DERIVATIVES && vr < VR_DERIVATIVES + N_STATES) {
         if (!instance->derivatives_valid) {
-            if (model_derivatives(instance, instance->dx) != fmi2OK) return fmi2Error;
+            if (model_derivatives(instance, instance->dx) != StatusOK) return StatusError;
             instance->derivatives_valid = true;
         }
         *value = instance->dx[vr - VR_DERIVATIVES];
     } else {
-        log_message(&instance->host, fmi2Error, "logStatusError",
-                    "fmi2GetReal: unknown value reference %u", (unsigned)vr);
-        return fmi2Error;
+        log_message(&instance->host, StatusError, "logStatusError",
+                    "getting a value: unknown value reference %u", (unsigned)vr);
+        return StatusError;
     }
-    return fmi2OK;
+    return StatusOK;
 }
 
-fmi2Status model_set_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Real value) {
+Status model_set_real(ModelInstance *instance, ValueReference vr, double value) {
     ModelValues *v = &instance->values;
     if (vr >= N_VARIABLES) {
-        log_message(&instance->host, fmi2Error, "logStatusError",
-                    "fmi2SetReal: unknown value reference %u", (unsigned)vr);
-        return fmi2Error;
+        log_message(&instance->host, StatusError, "logStatusError",
+                    "setting a value: unknown value reference %u", (unsigned)vr);
+        return StatusError;
     }
     const char *name = VARIABLE_NAMES[vr];
     if (!isfinite(value)) {
-        log_message(&instance->host, fmi2Error, "logStatusError",
+        log_message(&instance->host, StatusError, "logStatusError",
                     "value refused, state unchanged: %s = %g is not a finite number", name,
                     value);
-        return fmi2Error;
+        return StatusError;
     }
     if (vr == VR_OMEGA) {
         if (fabs(value) > SPEED_LIMIT * (1.0 + SPEED_TOLERANCE)) {
-            log_message(&instance->host, fmi2Error, "logStatusError",
+            log_message(&instance->host, StatusError, "logStatusError",
                         "value refused, state unchanged: omega = %.10g rad/s is outside the "
                         "admitted range |omega| <= %g rad/s (%g times the speed range "
                         "|omega| <= %g rad/s the model was reduced and checked for)",
                         value, SPEED_LIMIT, SPEED_LIMIT / SPEED_MAX, SPEED_MAX);
-            return fmi2Error;
+            return StatusError;
         }
         v->omega = value;
     } else if (vr >= VR_INPUTS && vr < VR_INPUTS + N_INPUTS) {
@@ -466,10 +466,10 @@ fmi2Status model_set_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
         instance->outputs_valid = instance->derivatives_valid = false;
     } else if (vr == VR_DAMPING_MASS_COEFFICIENT || vr == VR_DAMPING_STIFFNESS_COEFFICIENT) {
         if (value < 0.0) {
-            log_message(&instance->host, fmi2Error, "logStatusError",
+            log_message(&instance->host, StatusError, "logStatusError",
                         "value refused, state unchanged: damping parameters: %s = %g, "
                         "expected a finite non-negative number", name, value);
-            return fmi2Error;
+            return StatusError;
         }
         if (vr == VR_DAMPING_MASS_COEFFICIENT)
             v->damping_mass_coefficient = value;
@@ -479,27 +479,27 @@ fmi2Status model_set_real(ModelInstance *instance, fmi2ValueReference vr, fmi2Re
         v->x[vr - VR_STATES] = value;
         instance->outputs_valid = instance->derivatives_valid = false;
     } else {
-        log_message(&instance->host, fmi2Error, "logStatusError",
-                    "fmi2SetReal: %s (value reference %u) is calculated and cannot be set",
+        log_message(&instance->host, StatusError, "logStatusError",
+                    "setting a value: %s (value reference %u) is calculated and cannot be set",
                     name, (unsigned)vr);
-        return fmi2Error;
+        return StatusError;
     }
     instance->derivatives_valid = false; /* omega, a, b, u and x all enter them */
-    return fmi2OK;
+    return StatusOK;
 }
 
-fmi2Status model_exit_initialization(ModelInstance *instance) {
+Status model_exit_initialization(ModelInstance *instance) {
     use_damping(instance);
     instance->outputs_valid = instance->derivatives_valid = false;
-    return fmi2OK;
+    return StatusOK;
 }
 
-fmi2Status model_do_step(ModelInstance *instance, fmi2Real h) {
+Status model_do_step(ModelInstance *instance, double h) {
     ModelValues *v = &instance->values;
     if (!(h > 0.0 && isfinite(h))) {
-        log_message(&instance->host, fmi2Error, "logStatusError",
+        log_message(&instance->host, StatusError, "logStatusError",
                     "communication step size %g s: expected a positive finite step", h);
-        return fmi2Error;
+        return StatusError;
     }
     use_damping(instance);
     const double omega = v->omega;
@@ -517,10 +517,10 @@ fmi2Status model_do_step(ModelInstance *instance, fmi2Real h) {
     if (!direct) {
         phi = step_matrix(instance, table, omega, h);
         if (phi == NULL) {
-            log_message(&instance->host, fmi2Error, "logStatusError",
+            log_message(&instance->host, StatusError, "logStatusError",
                         "step refused, state unchanged: the matrix exponential at omega = %g "
                         "rad/s, h = %g s failed", omega, h);
-            return fmi2Error;
+            return StatusError;
         }
     }
     warn_speed(instance, phi);
@@ -528,18 +528,18 @@ fmi2Status model_do_step(ModelInstance *instance, fmi2Real h) {
         speed_table_step(table, N_STATES, N_INPUTS, omega, z, x, &instance->work);
     else
         step_apply(phi, N_STATES, N_INPUTS, z, x, &instance->work);
-    /* the outputs now, not at the host's fmi2GetReal: a state or an output that is not
+    /* the outputs now, not when the host gets them: a state or an output that is not
      * finite refuses the step */
     double y[N_OUTPUTS];
     outputs(instance, x, v->u, y);
     if (!all_finite(x, N_STATES) || !all_finite(y, N_OUTPUTS)) {
-        log_message(&instance->host, fmi2Error, "logStatusError",
+        log_message(&instance->host, StatusError, "logStatusError",
                     "step refused, state unchanged: the step from t = %g s over h = %g s at "
                     "omega = %g rad/s gives a state or outputs that are not finite numbers: "
                     "%s", v->time, h, omega,
                     overflow_cause(instance, "the state or the inputs set are too large for "
                                              "double precision"));
-        return fmi2Error;
+        return StatusError;
     }
     v->last_omega = omega;
     v->last_omega_valid = 1;
@@ -548,5 +548,5 @@ fmi2Status model_do_step(ModelInstance *instance, fmi2Real h) {
     v->time += h;
     instance->outputs_valid = true;
     instance->derivatives_valid = false;
-    return fmi2OK;
+    return StatusOK;
 }
