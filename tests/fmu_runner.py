@@ -45,7 +45,10 @@ def simulate(job):
 
     log = []
 
-    def logger(component, instance, status, category, message):
+    def logger(*args):
+        # FMI 2.0: (component, instance, status, category, message);
+        # FMI 3.0: (environment, status, category, message)
+        status, message = args[-3], args[-1]
         text = message.decode() if isinstance(message, bytes) else str(message)
         log.append(f"{status}|{text}")
 

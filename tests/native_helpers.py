@@ -1,6 +1,6 @@
 """Fixtures of the native-FMU tests: the default model's native FMU (every platform),
-built once per session, and its extracted folder; the free variant's native FMU for
-this machine, as the system packages build it."""
+built once per session, and its extracted folder; the same as an FMI 3.0 FMU; the free
+variant's native FMU for this machine, as the system packages build it."""
 
 from __future__ import annotations
 
@@ -28,13 +28,54 @@ def native_fmu(native_build) -> Path:
     return native_build[0]
 
 
+def _unzipped(fmu: Path, tmp_path_factory, name: str) -> Path:
+    folder = tmp_path_factory.mktemp(name)
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(folder)
+    return folder
+
+
 @pytest.fixture(scope="session")
 def native_dir(native_fmu, tmp_path_factory) -> Path:
     """The native FMU unzipped."""
-    folder = tmp_path_factory.mktemp("native_unzipped")
-    with zipfile.ZipFile(native_fmu) as z:
-        z.extractall(folder)
-    return folder
+    return _unzipped(native_fmu, tmp_path_factory, "native_unzipped")
+
+
+def _fmi3_build(folder: Path):
+    from fmu_helpers import DEFAULT_MODEL
+    from terminal import redirected
+
+    fmu = folder / "ru1sh_fmi3.fmu"
+    run = redirected(["build_fmu.py", str(DEFAULT_MODEL), "--fmi", "3", "-o", str(fmu)],
+                     folder)
+    assert run.returncode == 0, run.stdout + run.stderr
+    return fmu, run
+
+
+@pytest.fixture(scope="session")
+def native_fmi3_build(tmp_path_factory):
+    """``(path, run)`` of ``python3 build_fmu.py --fmi 3`` for the default model (every
+    platform, validated in the time domain as the command does), run once for the
+    session's workers."""
+    return once_per_session(tmp_path_factory, "native_fmi3", _fmi3_build)
+
+
+@pytest.fixture(scope="session")
+def native_fmi3(native_fmi3_build) -> Path:
+    return native_fmi3_build[0]
+
+
+@pytest.fixture(scope="session")
+def native_fmi3_dir(native_fmi3, tmp_path_factory) -> Path:
+    """The native FMI 3.0 FMU unzipped."""
+    return _unzipped(native_fmi3, tmp_path_factory, "native_fmi3_unzipped")
+
+
+@pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
+def versioned_fmu(request) -> Path:
+    """The default model's native FMU of FMI 2.0 and, as a second case, of FMI 3.0: for
+    the tests whose scenarios hold for both versions."""
+    return request.getfixturevalue("native_fmu" if request.param == 2 else "native_fmi3")
 
 
 #: The communication step of the systems' runs (systems/*.toml) [s]: the free native

@@ -75,6 +75,9 @@ RUNS = {
     "python3 build_fmu.py": Runner("tests/fmu_helpers.py::fresh_clone_builds",
                                    "on the default model, with --supports free",
                                    ('"build_fmu.py", str(DEFAULT_MODEL)',)),
+    "python3 build_fmu.py --fmi 3": Runner("tests/native_helpers.py::_fmi3_build",
+                                           "on the default model, into a folder of the "
+                                           "session's", ('"--fmi", "3"',)),
     "python3 -m sphinx -W --keep-going -n -b html docs build/docs": Runner(
         "tests/test_docs.py::test_the_manual_builds_with_warnings_as_errors",
         "as written, into a folder of the test's", ('"-W", "--keep-going", "-n", "-b", "html"',)),

@@ -150,21 +150,26 @@ def fmi2_functions(native_dir):
                                     "linux64/WheelsetRu1sh.so"],
                          ids=["windows", "macos", "linux"])
 def test_every_binary_exports_every_fmi2_function(native_dir, binary):
+    _exports_exactly(native_dir / "binaries" / binary, fmi2_functions(native_dir), "fmi2")
+
+
+def _exports_exactly(binary: Path, functions: set[str], prefix: str) -> None:
+    """``binary`` (ELF, PE or Mach-O) exports every one of ``functions`` and nothing but
+    names with ``prefix`` and the linkers' own markers: two FMUs in one process share
+    nothing."""
     import lief
 
-    parsed = lief.parse(str(native_dir / "binaries" / binary))
+    parsed = lief.parse(str(binary))
     if isinstance(parsed, lief.PE.Binary):
         exported = {e.name for e in parsed.get_export().entries}
     elif isinstance(parsed, lief.MachO.Binary):
         exported = {s.name[1:] for s in parsed.exported_symbols if s.name.startswith("_")}
     else:
         exported = {s.name for s in parsed.exported_functions}
-    missing = fmi2_functions(native_dir) - exported
-    assert not missing, f"{binary} does not export {sorted(missing)}"
-    # nothing but the FMI API (and the linkers' own markers) leaves the library: two FMUs
-    # in one process share nothing
+    missing = functions - exported
+    assert not missing, f"{binary.name} does not export {sorted(missing)}"
     linker = {"_init", "_fini", "__dso_handle", "_mh_dylib_header"}
-    assert {e for e in exported if not e.startswith("fmi2")} <= linker
+    assert {e for e in exported if not e.startswith(prefix)} <= linker
 
 
 def test_linux_binary_needs_only_libc_and_libm_of_glibc_2_17(native_dir):
@@ -226,21 +231,24 @@ def _jacobian_point(reduced, speed):
     return x, values
 
 
-@pytest.mark.parametrize("speed", [-450.0, 0.0, 450.0])
-def test_directional_derivatives_are_the_state_space_matrices(native_fmu, reduced_for_fmu,
-                                                              tmp_path, speed):  # noqa: F811
+@pytest.mark.parametrize("version, speed", [(2, -450.0), (2, 0.0), (2, 450.0), (3, -450.0)],
+                         ids=["fmi2-negative", "fmi2-zero", "fmi2-positive", "fmi3-negative"])
+def test_directional_derivatives_are_the_state_space_matrices(request, reduced_for_fmu,
+                                                              tmp_path, version,
+                                                              speed):  # noqa: F811
     """``fmi2GetDirectionalDerivative`` column by column, at a negative, zero and positive
-    speed: the derivatives' Jacobian is ``[A(omega) | B | A1 x]`` and the outputs'
+    speed (and ``fmi3GetDirectionalDerivative`` of the FMI 3.0 FMU at a negative one):
+    the derivatives' Jacobian is ``[A(omega) | B | A1 x]`` and the outputs'
     ``[C | D | 0]``, from the reduced model in numpy; and it equals central differences
     of the FMU's own derivatives and outputs to 1e-7."""
     r = reduced_for_fmu
-    assert description(native_fmu).find("ModelExchange").get(
-        "providesDirectionalDerivative") == "true"
-    assert description(native_fmu).find("CoSimulation").get(
-        "providesDirectionalDerivative") == "true"
+    fmu = request.getfixturevalue("native_fmu" if version == 2 else "native_fmi3")
+    flag = "providesDirectionalDerivative" + ("s" if version == 3 else "")
+    assert description(fmu).find("ModelExchange").get(flag) == "true"
+    assert description(fmu).find("CoSimulation").get(flag) == "true"
     x, values = _jacobian_point(r, speed)
     seed = np.linspace(-1.0, 1.0, r.n_states + r.n_inputs + 1).tolist()
-    got = run_scenario(dict(scenario="jacobian", fmu=str(native_fmu), values=values,
+    got = run_scenario(dict(scenario="jacobian", fmu=str(fmu), values=values,
                             seed=seed, relative_step=1e-3,
                             absolute_step=dict(state=1e-9, input=1.0, omega=1.0)), tmp_path)
     n, m = r.n_states, r.n_inputs
@@ -268,7 +276,8 @@ def test_directional_derivatives_are_the_state_space_matrices(native_fmu, reduce
     assert any("expected an output or a state derivative" in line for line in got["log"])
 
 
-def test_an_implicit_integrator_takes_steps_forward_euler_cannot(native_fmu, reduced_for_fmu,
+def test_an_implicit_integrator_takes_steps_forward_euler_cannot(versioned_fmu,
+                                                                reduced_for_fmu,
                                                                 tmp_path):  # noqa: F811
     """A Model Exchange host with backward Euler (one Newton step on the FMU's derivatives
     with its Jacobian from ``fmi2GetDirectionalDerivative``), at 50 times forward Euler's
@@ -280,7 +289,7 @@ def test_an_implicit_integrator_takes_steps_forward_euler_cannot(native_fmu, red
     speed = -350.0
     h = 50 * euler_limit(r).step
     steps = 200
-    got = run_scenario(dict(scenario="implicit_euler", fmu=str(native_fmu),
+    got = run_scenario(dict(scenario="implicit_euler", fmu=str(versioned_fmu),
                             values={"omega": speed, **FORCE}, h=h, steps=steps), tmp_path)
     u = np.array([FORCE.get(name, 0.0) for name in r.input_names])
     A = r.A(speed)
@@ -306,9 +315,11 @@ def test_an_implicit_integrator_takes_steps_forward_euler_cannot(native_fmu, red
     assert np.abs(1 + h * np.linalg.eigvals(A)).max() > 1.5
 
 
-def test_state_restore_gives_the_identical_trajectory_and_reset_restarts(native_fmu,
+def test_state_restore_gives_the_identical_trajectory_and_reset_restarts(versioned_fmu,
                                                                          tmp_path):
-    job = dict(scenario="state", fmu=str(native_fmu), h=H, steps=100,
+    """Get, set, serialize and deserialize the FMU state (FMI 2.0 and 3.0): the identical
+    trajectory; reset: the first trajectory again."""
+    job = dict(scenario="state", fmu=str(versioned_fmu), h=H, steps=100,
                inputs={"omega": 500.0, **FORCE})
     r = run_scenario(job, tmp_path)
     np.testing.assert_array_equal(r["restored"], r["reference"])
@@ -317,8 +328,8 @@ def test_state_restore_gives_the_identical_trajectory_and_reset_restarts(native_
     assert np.abs(r["first"]).max() > 0
 
 
-def test_instances_do_not_share_state(native_fmu, tmp_path):
-    job = dict(scenario="instances", fmu=str(native_fmu), h=H, steps=100,
+def test_instances_do_not_share_state(versioned_fmu, tmp_path):
+    job = dict(scenario="instances", fmu=str(versioned_fmu), h=H, steps=100,
                inputs_a={"omega": 200.0, "F_left_wheel_z": -1e4},
                inputs_b={"omega": 650.0, "F_right_wheel_y": 3e3})
     r = run_scenario(job, tmp_path)
@@ -467,19 +478,40 @@ def test_many_simulations_in_one_process_then_a_normal_exit(native_dir):
 # --------------------------------------------------------------------------- C host
 
 def _guid(native_dir):
-    return ET.parse(native_dir / "modelDescription.xml").getroot().get("guid")
+    """The GUID (FMI 2.0) or the instantiation token (FMI 3.0) of an unzipped FMU."""
+    root = ET.parse(native_dir / "modelDescription.xml").getroot()
+    return root.get("guid") or root.get("instantiationToken")
+
+
+def _linux_library(native_dir) -> Path:
+    """The Linux binary of an unzipped native FMU of either FMI version."""
+    root = ET.parse(native_dir / "modelDescription.xml").getroot()
+    identifier = root.find("CoSimulation").get("modelIdentifier")
+    folder = "linux64" if root.get("fmiVersion") == "2.0" else "x86_64-linux"
+    return native_dir / "binaries" / folder / f"{identifier}.so"
+
+
+def _compile_host(source: Path, sources: Path, out: Path) -> Path:
+    """A C host from ``source`` against an FMU's ``sources`` folder (its FMI headers)."""
+    done = subprocess.run(c_compiler() + ["-std=c99", "-O2", "-g", "-Wall", "-Wextra", "-I",
+                                          str(sources), "-o", str(out), str(source), "-ldl",
+                                          "-lm"], capture_output=True, text=True)
+    assert done.returncode == 0 and "warning" not in done.stderr, done.stderr
+    return out
 
 
 @pytest.fixture(scope="session")
 def c_host(native_dir, tmp_path_factory) -> Path:
     """tests/native/host.c compiled (gcc, or the ziglang package's zig cc)."""
-    out = tmp_path_factory.mktemp("host") / "host"
-    done = subprocess.run(c_compiler() + ["-std=c99", "-O2", "-g", "-Wall", "-Wextra", "-I",
-                                     str(native_dir / "sources"), "-o", str(out),
-                                     str(HERE / "native" / "host.c"), "-ldl", "-lm"],
-                          capture_output=True, text=True)
-    assert done.returncode == 0 and "warning" not in done.stderr, done.stderr
-    return out
+    return _compile_host(HERE / "native" / "host.c", native_dir / "sources",
+                         tmp_path_factory.mktemp("host") / "host")
+
+
+@pytest.fixture(scope="session")
+def c_host3(native_fmi3_dir, tmp_path_factory) -> Path:
+    """tests/native/host3.c, the FMI 3.0 host, compiled (gcc, or zig cc)."""
+    return _compile_host(HERE / "native" / "host3.c", native_fmi3_dir / "sources",
+                         tmp_path_factory.mktemp("host3") / "host3")
 
 
 def test_c_host_loads_two_instances_steps_restores_and_frees(c_host, native_dir):
@@ -544,15 +576,20 @@ def test_windows_binary_runs_under_wine_and_equals_linux(c_host, windows_host, n
     assert np.abs(linux).max() > 0
 
 
-@pytest.mark.parametrize("speed", [-450.0, 450.0])
-def test_c_host_model_exchange_derivatives_are_the_state_equation(c_host, native_dir,
-                                                                  reduced_for_fmu, speed):
-    """``fmi2GetDerivatives`` called from C at a negative and a positive speed, for the
-    host's state and forces, against ``A(omega) x + B u`` from the reduced model; and
-    ``fmi2GetDirectionalDerivative`` of the derivatives along that state and those forces,
-    the same product for a linear model."""
+@pytest.mark.parametrize("version, speed", [(2, -450.0), (2, 450.0), (3, -450.0)],
+                         ids=["fmi2-negative", "fmi2-positive", "fmi3-negative"])
+def test_c_host_model_exchange_derivatives_are_the_state_equation(request, reduced_for_fmu,
+                                                                  version, speed):
+    """``fmi2GetDerivatives`` called from C at a negative and a positive speed (and
+    ``fmi3GetContinuousStateDerivatives`` from the FMI 3.0 host), for the host's state
+    and forces, against ``A(omega) x + B u`` from the reduced model; and the directional
+    derivatives of the derivatives along that state and those forces, the same product
+    for a linear model."""
     r = reduced_for_fmu
-    done = subprocess.run(_derivatives_command(c_host, native_dir, speed, r.n_states),
+    host, folder = ((request.getfixturevalue("c_host"), request.getfixturevalue("native_dir"))
+                    if version == 2 else (request.getfixturevalue("c_host3"),
+                                          request.getfixturevalue("native_fmi3_dir")))
+    done = subprocess.run(_derivatives_command(host, folder, speed, r.n_states),
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     printed = np.array([float(line) for line in done.stdout.split()])
@@ -570,13 +607,12 @@ def test_c_host_model_exchange_derivatives_are_the_state_equation(c_host, native
                                atol=1e-12 * np.abs(expected).max())
 
 
-def _derivatives_command(c_host, native_dir, speed, n_states):
-    """The C host's ``derivatives`` mode, with the states' and derivatives' first value
+def _derivatives_command(host, folder, speed, n_states):
+    """A C host's ``derivatives`` mode, with the states' and derivatives' first value
     references read from the model description."""
-    root = ET.parse(native_dir / "modelDescription.xml").getroot()
+    root = ET.parse(folder / "modelDescription.xml").getroot()
     refs = {sv.get("name"): sv.get("valueReference") for sv in root.find("ModelVariables")}
-    library = native_dir / "binaries" / "linux64" / "WheelsetRu1sh.so"
-    return [str(c_host), str(library), _guid(native_dir), "derivatives", repr(speed),
+    return [str(host), str(_linux_library(folder)), _guid(folder), "derivatives", repr(speed),
             str(n_states), refs["x[1]"], refs["der(x[1])"]]
 
 
@@ -585,11 +621,16 @@ def test_c_host_runs_clean_under_valgrind(c_host, native_dir, reduced_for_fmu,
                                           mode):  # noqa: F811
     """Both modes of the C host (Co-Simulation with states and reset; Model Exchange with
     derivatives and directional derivatives) under valgrind: no error, no leak."""
+    command = ([str(c_host), str(_linux_library(native_dir)), _guid(native_dir), "check"]
+               if mode == "check"
+               else _derivatives_command(c_host, native_dir, -450.0, reduced_for_fmu.n_states))
+    _valgrind_clean(command)
+
+
+def _valgrind_clean(command):
+    """``command`` under valgrind: exit 0, no memory error, no leak."""
     valgrind = shutil.which("valgrind")
     assert valgrind, "valgrind is not installed (.ci/run installs it: apt-get install valgrind)"
-    library = native_dir / "binaries" / "linux64" / "WheelsetRu1sh.so"
-    command = ([str(c_host), str(library), _guid(native_dir), "check"] if mode == "check"
-               else _derivatives_command(c_host, native_dir, -450.0, reduced_for_fmu.n_states))
     done = subprocess.run([valgrind, "--error-exitcode=3", "--leak-check=full",
                            "--errors-for-leak-kinds=all", "--show-leak-kinds=all", *command],
                           capture_output=True, text=True, timeout=600)
@@ -612,10 +653,10 @@ def test_the_build_checks_the_compiled_binarys_steps(native_fmu, native_build,
 
 
 @pytest.mark.parametrize("fmi_type", ["CoSimulation", "ModelExchange"])
-def test_fmpy_command_line_simulates_it(native_fmu, tmp_path, fmi_type):
+def test_fmpy_command_line_simulates_it(versioned_fmu, tmp_path, fmi_type):
     csv = tmp_path / "out.csv"
     # Exit 0 (a native FMU has no teardown abort) and the last row at 0.05 s.
-    fmpy_command(native_fmu, csv, "--interface-type", fmi_type, "--stop-time", "0.05")
+    fmpy_command(versioned_fmu, csv, "--interface-type", fmi_type, "--stop-time", "0.05")
     assert '"d_left_wheel_z"' in csv.read_text().splitlines()[0]
 
 
@@ -689,3 +730,197 @@ def test_c_matrix_exponential_of_the_stiff_step_matrix(c_expm, reduced_for_fmu):
     got, expected = c_expm(big)[:n] @ z, sla.expm(big)[:n] @ z
     for half in (slice(0, n // 2), slice(n // 2, n)):
         assert np.abs(got[half] - expected[half]).max() < 1e-13 * np.abs(expected[half]).max()
+
+
+# --------------------------------------------------------------------------- FMI 3.0
+
+def _variables(root):
+    """``{name: attributes}`` of a model description's variables, FMI 2.0 (a
+    ``ScalarVariable`` and its ``Real``) or FMI 3.0 (a ``Float64``) alike."""
+    found = {}
+    for sv in root.find("ModelVariables"):
+        attributes = dict(sv.attrib)
+        if sv.find("Real") is not None:
+            attributes.update(sv.find("Real").attrib)
+        found[sv.get("name")] = attributes
+    return found
+
+
+def test_build_fmu_fmi3_builds_and_validates_its_own_fmu(native_fmi3_build, tmp_path):
+    """``python3 build_fmu.py --fmi 3``: FMI 3.0 said, its own model identifier, the build
+    checks (table, binary) and the time-domain validation against the full model passed;
+    the pythonfmu backend builds FMI 2.0 only, and says so before any work."""
+    from terminal import redirected
+
+    fmu, run = native_fmi3_build
+    assert fmu.is_file()
+    assert "(FMI 3.0, model identifier WheelsetRu1shFmi3," in run.stdout
+    assert "compiled Linux binary: steps from random states" in run.stdout
+    assert "validation passed: every target met" in run.stdout
+    assert (fmu.parent / "ru1sh_fmi3_fmu_validation.md").is_file()
+    refused = redirected(["build_fmu.py", "--fmi", "3", "--backend", "pythonfmu"], tmp_path,
+                         timeout=120)
+    assert refused.returncode == 2
+    assert "--fmi 3: only the native backend builds FMI 3.0 FMUs" in refused.stderr
+    assert not list(tmp_path.iterdir())
+
+
+def test_fmi3_fmu_validates_and_has_the_fmi2_fmus_variables(native_fmi3, native_fmu):
+    """The FMI 3.0 FMU (fmpy validates it clean) declares the FMI 2.0 FMU's variables
+    with the same value references, causalities, units, ranges and starts, the same
+    derivative of each state, the same units, log categories and default experiment,
+    and the same dependencies of each output and initial unknown; plus ``time``, the
+    independent variable FMI 3.0 requires; under its own model identifier, with the
+    capabilities of the FMI 2.0 FMU."""
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(native_fmi3)) == []
+    two, three = description(native_fmu), description(native_fmi3)
+    assert three.get("fmiVersion") == "3.0" and three.get("instantiationToken")
+    old, new = _variables(two), _variables(three)
+    time = new.pop("time")
+    assert (time["causality"], time["variability"], time["unit"]) == ("independent",
+                                                                    "continuous", "s")
+    assert int(time["valueReference"]) == len(old)  # after the model's: fmi3Functions.c
+    assert list(new) == list(old)
+    name_of = {2: {str(i + 1): n for i, n in enumerate(old)},
+               3: {a["valueReference"]: n for n, a in new.items()}}
+    for name, attributes in old.items():
+        mine = dict(new[name])
+        if "derivative" in attributes:  # FMI 2.0: the state's index; 3.0: its reference
+            assert name_of[3][mine.pop("derivative")] == name_of[2][attributes["derivative"]]
+            attributes = {k: v for k, v in attributes.items() if k != "derivative"}
+        assert mine == attributes, name
+    for tag in ("UnitDefinitions", "LogCategories", "DefaultExperiment"):
+        assert three.find(tag) is not None, tag
+    units = {u.get("name"): u.find("BaseUnit").attrib for u in three.find("UnitDefinitions")}
+    assert units == {**{u.get("name"): u.find("BaseUnit").attrib
+                        for u in two.find("UnitDefinitions")}, "s": {"s": "1"}}
+    assert three.find("DefaultExperiment").attrib == two.find("DefaultExperiment").attrib
+
+    def structure(version, root, tags):
+        return [(u.tag if version == 3 else tags[u.tag],
+                 name_of[version][u.get("valueReference" if version == 3 else "index")],
+                 sorted(name_of[version][d] for d in u.get("dependencies", "").split()))
+                for u in root]
+
+    fmi2 = [(tag, *rest) for tag, part in (("Output", "Outputs"),
+                                           ("ContinuousStateDerivative", "Derivatives"),
+                                           ("InitialUnknown", "InitialUnknowns"))
+            for _, *rest in structure(2, two.find(f"ModelStructure/{part}"),
+                                      {"Unknown": tag})]
+    assert structure(3, three.find("ModelStructure"), {}) == fmi2
+    for tag in ("ModelExchange", "CoSimulation"):
+        kind = three.find(tag)
+        assert kind.get("modelIdentifier") == "WheelsetRu1shFmi3"  # not the FMI 2.0 one
+        for flag in ("canGetAndSetFMUState", "canSerializeFMUState",
+                     "providesDirectionalDerivatives"):
+            assert kind.get(flag) == "true", (tag, flag)
+        assert kind.get("needsExecutionTool") == "false"
+
+
+def fmi3_functions(native_fmi3_dir):
+    """Every FMI 3.0 function name, from the standard's header shipped in the FMU."""
+    text = (native_fmi3_dir / "sources" / "fmi3Functions.h").read_text()
+    names = set(re.findall(r"#define (fmi3\w+)\s+fmi3FullName\(", text))
+    assert len(names) == 75
+    return names
+
+
+@pytest.mark.parametrize("binary", ["x86_64-windows/WheelsetRu1shFmi3.dll",
+                                    "x86_64-darwin/WheelsetRu1shFmi3.dylib",
+                                    "x86_64-linux/WheelsetRu1shFmi3.so"],
+                         ids=["windows", "macos", "linux"])
+def test_every_fmi3_binary_exports_every_fmi3_function(native_fmi3_dir, binary):
+    _exports_exactly(native_fmi3_dir / "binaries" / binary, fmi3_functions(native_fmi3_dir),
+                     "fmi3")
+
+
+def test_fmi3_sources_build_as_their_build_description_says(native_fmi3_dir, c_host3,
+                                                            tmp_path):
+    """``sources/buildDescription.xml`` lists the shipped C files; compiled as it says
+    (C99, -Wall -Wextra -pedantic: no warning) they give a library whose outputs equal
+    the shipped binary's, step for step."""
+    sources = native_fmi3_dir / "sources"
+    build = ET.parse(sources / "buildDescription.xml").getroot()
+    files = build.findall("BuildConfiguration/SourceFileSet/SourceFile")
+    assert build.find("BuildConfiguration").get("modelIdentifier") == "WheelsetRu1shFmi3"
+    assert sorted(f.get("name") for f in files) == sorted(p.name for p in sources.glob("*.c"))
+    library = tmp_path / "WheelsetRu1shFmi3.so"
+    done = subprocess.run(c_compiler() + ["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic",
+                                          "-shared", "-fPIC", "-o", str(library),
+                                          *(str(sources / f.get("name")) for f in files),
+                                          "-lm"], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+    traces = [subprocess.run([str(c_host3), str(path), _guid(native_fmi3_dir), "trace"],
+                             capture_output=True, text=True, timeout=120, check=True).stdout
+              for path in (library, _linux_library(native_fmi3_dir))]
+    rebuilt, shipped = (np.loadtxt(t.splitlines(), ndmin=2) for t in traces)
+    # Another compiler may contract or reorder the sums: round-off of each output's peak.
+    peak = np.abs(shipped).max(axis=0)
+    assert np.all(np.abs(rebuilt - shipped) <= 1e-12 * peak + 1e-15 * peak.max())
+    assert shipped.shape == (200, 14) and peak.max() > 0
+
+
+@pytest.mark.parametrize("interface", ["CoSimulation", "ModelExchange"])
+def test_fmi3_equals_fmi2_in_fmpy(native_fmi3, native_fmu, reduced_for_fmu, tmp_path,
+                                  interface):  # noqa: F811
+    """``fmpy.simulate_fmu`` of both FMUs over a run-up from -300 to 400 rad/s with a sine
+    on every force: Co-Simulation (exact steps) and Model Exchange (CVode at rtol 1e-8)
+    give the same outputs to 1e-12 of each output's peak.  One C model behind both
+    layers performs the same operations in the same order, and CVode, given the same
+    derivatives, takes the same steps: measured equal to the bit."""
+    steps = 400
+    signal, _, _ = driven(reduced_for_fmu, steps, lambda t: -300.0 + 700.0 * t / (steps * H))
+    results = []
+    for fmu in (native_fmu, native_fmi3):
+        job = dict(scenario="simulate", fmu=str(fmu), stop_time=steps * H, output_interval=H,
+                   input=signal)
+        if interface == "ModelExchange":
+            job.update(scenario="simulate_me", rtol=1e-8, output_interval=1e-5)
+        results.append(outputs_of(run_scenario(job, tmp_path), reduced_for_fmu))
+    two, three = results
+    assert two.shape == three.shape and len(two) >= steps
+    peak = np.abs(two).max(axis=0)
+    assert peak.max() > 0
+    assert np.all(np.abs(three - two) <= 1e-12 * peak + 1e-15 * peak.max())
+
+
+def test_fmi3_c_host_checks_and_equals_the_fmi2_c_host(c_host3, native_fmi3_dir, c_host,
+                                                       native_dir, reduced_for_fmu):  # noqa: F811
+    """The FMI 3.0 host's checks (two instances, states, serialization, refused values,
+    steps and tokens, time, reset) pass, and its trace equals the FMI 2.0 host's on the
+    FMI 2.0 binary to 1e-12 of each output's peak (measured: equal to the bit)."""
+    vr_time = str(2 * reduced_for_fmu.n_states + 1 + reduced_for_fmu.n_inputs
+                  + reduced_for_fmu.n_outputs + 2)
+    assert vr_time == {sv.get("name"): sv.get("valueReference") for sv in ET.parse(
+        native_fmi3_dir / "modelDescription.xml").getroot().find("ModelVariables")}["time"]
+    library = _linux_library(native_fmi3_dir)
+    done = subprocess.run([str(c_host3), str(library), _guid(native_fmi3_dir), "check",
+                           vr_time], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "all checks passed" in done.stdout
+    traces = []
+    for host, folder in ((c_host, native_dir), (c_host3, native_fmi3_dir)):
+        done = subprocess.run([str(host), str(_linux_library(folder)), _guid(folder), "trace"],
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr[-3000:]
+        traces.append(np.loadtxt(done.stdout.splitlines(), ndmin=2))
+    two, three = traces
+    peak = np.abs(two).max(axis=0)
+    assert two.shape == three.shape == (200, 14) and peak.max() > 0
+    assert np.all(np.abs(three - two) <= 1e-12 * peak + 1e-15 * peak.max())
+
+
+@pytest.mark.parametrize("mode", ["check", "derivatives"])
+def test_fmi3_c_host_runs_clean_under_valgrind(c_host3, native_fmi3_dir, reduced_for_fmu,
+                                               mode):  # noqa: F811
+    """Both modes of the FMI 3.0 host under valgrind: no error, no leak (the FMI 3.0
+    layer allocates with calloc and frees what it allocates, also for refused
+    instantiations and deserializations)."""
+    r = reduced_for_fmu
+    vr_time = str(2 * r.n_states + 1 + r.n_inputs + r.n_outputs + 2)
+    command = ([str(c_host3), str(_linux_library(native_fmi3_dir)), _guid(native_fmi3_dir),
+                "check", vr_time] if mode == "check"
+               else _derivatives_command(c_host3, native_fmi3_dir, -450.0, r.n_states))
+    _valgrind_clean(command)

@@ -325,7 +325,7 @@ def model_description(reduced: ReducedModel, identifier: str, guid: str, step: f
     derivatives; ``ModelExchange`` and ``CoSimulation`` with ``needsExecutionTool="false"``
     and (FMI 2.0) the source files.
 
-    FMI 3.0 (:func:`_fmi3_description`) names the same variables with the same value
+    FMI 3.0 (``_fmi3_description``) names the same variables with the same value
     references, units and dependencies; it adds the independent variable ``time``
     (value reference one past the model's, as ``fmi3Functions.c`` expects) and carries
     ``guid`` as the instantiation token.
