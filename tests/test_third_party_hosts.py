@@ -3,9 +3,9 @@ the same FMU with the same constant forces and speed:
 
 - OMSimulator (OpenModelica's FMI/SSP host; prebuilt at ``../shared/tools/omsimulator/``,
   see that folder's README), driven by a Lua script: Co-Simulation (its fixed-step
-  master) and Model Exchange (its CVode);
+  master) and Model Exchange (its CVode); the FMI 3.0 FMU in Co-Simulation;
 - ecos (ecospy, from the test extras; its engine needs the Debian package libtbb12):
-  Co-Simulation.
+  Co-Simulation, FMI 2.0 and FMI 3.0.
 
 The SSP packages in these hosts: tests/test_closed_loop.py, tests/test_hunting_cosim.py.
 Without a host its tests skip, naming it (``WHEELSET_REQUIRE_HOSTS``: they fail,
@@ -57,19 +57,24 @@ def fmpy_run(native_fmu, tmp_path_factory):  # noqa: F811
                         tmp_path_factory.mktemp("omsimulator_fmpy"))
 
 
-@pytest.mark.parametrize("kind, tolerance", [("cs", 1e-10), ("me", 1e-6)])
-def test_omsimulator_runs_the_fmu_as_fmpy_does(native_fmu, reduced_for_fmu,  # noqa: F811
-                                               fmpy_run, tmp_path, kind, tolerance):
-    """Every output of OMSimulator's run against fmpy's Co-Simulation, relative to its
-    peak.  Co-Simulation: the same binary's steps at the same step (its speed table,
-    within 1e-12 of the exact step), written with 12 significant digits: measured
-    4.7e-12, limit 1e-10.  Model Exchange: CVode at rtol 1e-8 on the FMU's derivatives
-    against the exact steps: measured 5e-8 (the forces switched on at t = 0 excite the
-    stiff static-correction modes, which the error control resolves only to its
-    tolerance), limit 1e-6."""
+@pytest.mark.parametrize("kind, version, tolerance",
+                         [("cs", 2, 1e-10), ("me", 2, 1e-6), ("cs", 3, 1e-10)],
+                         ids=["cs-fmi2", "me-fmi2", "cs-fmi3"])
+def test_omsimulator_runs_the_fmu_as_fmpy_does(request, reduced_for_fmu,  # noqa: F811
+                                               fmpy_run, tmp_path, kind, version, tolerance):
+    """Every output of OMSimulator's run against fmpy's Co-Simulation of the FMI 2.0 FMU,
+    relative to its peak.  Co-Simulation (the FMI 2.0 and the FMI 3.0 FMU): the same
+    model's steps at the same step (its speed table, within 1e-12 of the exact step),
+    written with 12 significant digits: measured 4.7e-12 and 4.9e-12, limit 1e-10.  Model
+    Exchange: CVode at rtol 1e-8 on the FMU's derivatives against the exact steps:
+    measured 5e-8 (the forces switched on at t = 0 excite the stiff static-correction
+    modes, which the error control resolves only to its tolerance), limit 1e-6.
+    OMSimulator 3.0 imports FMI 3.0 FMUs in Co-Simulation only (a strongly coupled system
+    refuses them: "Unsupported FMI version: 3")."""
+    fmu = request.getfixturevalue("native_fmu" if version == 2 else "native_fmi3")
     script = tmp_path / f"{kind}.lua"
     result = tmp_path / f"{kind}.csv"
-    script.write_text(lua_script(native_fmu, result, kind))
+    script.write_text(lua_script(fmu, result, kind))
     prefix = "m.root.ws." if kind == "cs" else "m.root.sc.ws."
     run = run_omsimulator([str(script)], tmp_path, result, prefix)
     n = round(STOP / H) + 1
@@ -89,15 +94,15 @@ def test_omsimulator_runs_the_fmu_as_fmpy_does(native_fmu, reduced_for_fmu,  # n
     assert np.abs(run["d_left_wheel_z"]).max() > 1e-6
 
 
-def test_ecos_runs_the_fmu_as_fmpy_does(native_fmu, reduced_for_fmu, fmpy_run,  # noqa: F811
-                                       tmp_path):
+def test_ecos_runs_the_fmu_as_fmpy_does(versioned_fmu, reduced_for_fmu,  # noqa: F811
+                                       fmpy_run, tmp_path):
     """ecos steps the FMU alone (its inputs set after initialization, before the first
-    step) exactly as fmpy does: the same binary's steps at the same step size, so every
-    output equals fmpy's to 1e-12 of its peak (one step's round-off of the speed
-    table)."""
+    step), the FMI 2.0 and the FMI 3.0 FMU, exactly as fmpy steps the FMI 2.0 FMU: the
+    same model's steps at the same step size, so every output equals fmpy's to 1e-12 of
+    its peak (one step's round-off of the speed table; measured: equal for both)."""
     require_ecos()
     names = [f"wheelset.{n}" for n in reduced_for_fmu.output_names]
-    job = dict(scenario="ecos", fmu=str(native_fmu), step=H, steps=round(STOP / H),
+    job = dict(scenario="ecos", fmu=str(versioned_fmu), step=H, steps=round(STOP / H),
                inputs=INPUTS, names=names)
     result = run_scenario(job, tmp_path, timeout=600.0, runner=SYSTEM_RUNNER)
     time, values = result["time"], result["values"]
