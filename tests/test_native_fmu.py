@@ -207,18 +207,28 @@ def test_native_equals_pythonfmu_and_exact_steps(native_fmu, built_fmu, reduced_
     assert np.abs(reference).max() > 0
 
 
+#: fmpy's CVode takes at most 500 steps per output interval, and the forces switched on
+#: at t = 0 excite the static-correction pseudo-modes (real eigenvalues to 7e5 1/s) that
+#: its error control resolves with steps of about 1e-7 s until they have died out:
+#: output every 10 us.
+CVODE_JOB = dict(scenario="simulate_me", rtol=1e-7, stop_time=0.02, output_interval=1e-5,
+                 start_values={"omega": 300.0, **FORCE})
+
+
+@pytest.fixture(scope="module")
+def fmi2_cvode_outputs(native_fmu, reduced_for_fmu, tmp_path_factory):  # noqa: F811
+    """The FMI 2.0 FMU's outputs under :data:`CVODE_JOB` (for the Model Exchange test
+    and the comparison of the FMI versions)."""
+    return outputs_of(run_scenario(dict(CVODE_JOB, fmu=str(native_fmu)),
+                                   tmp_path_factory.mktemp("cvode")), reduced_for_fmu)
+
+
 def test_model_exchange_with_cvode_agrees_with_co_simulation(native_fmu, reduced_for_fmu,
+                                                             fmi2_cvode_outputs,
                                                              tmp_path):  # noqa: F811
-    # fmpy's CVode takes at most 500 steps per output interval, and the forces switched
-    # on at t = 0 excite the static-correction pseudo-modes (real eigenvalues to 7e5 1/s)
-    # that its error control resolves with steps of about 1e-7 s until they have died
-    # out: output every 10 us.  At rtol 1e-7 the agreement is 3e-7 (1e-6 at 3e-7).
-    start = {"omega": 300.0, **FORCE}
-    common = dict(fmu=str(native_fmu), stop_time=0.02, output_interval=1e-5,
-                  start_values=start)
-    me = run_scenario(dict(common, scenario="simulate_me", rtol=1e-7), tmp_path)
-    cs = run_scenario(dict(common, scenario="simulate"), tmp_path)
-    assert relative(outputs_of(me, reduced_for_fmu), outputs_of(cs, reduced_for_fmu)).max() < 1e-6
+    # At rtol 1e-7 the agreement is 3e-7 (1e-6 at 3e-7).
+    cs = run_scenario(dict(CVODE_JOB, fmu=str(native_fmu), scenario="simulate"), tmp_path)
+    assert relative(fmi2_cvode_outputs, outputs_of(cs, reduced_for_fmu)).max() < 1e-6
 
 
 # ------------------------------------------------------------ directional derivatives
@@ -863,24 +873,28 @@ def test_fmi3_sources_build_as_their_build_description_says(native_fmi3_dir, c_h
 
 
 @pytest.mark.parametrize("interface", ["CoSimulation", "ModelExchange"])
-def test_fmi3_equals_fmi2_in_fmpy(native_fmi3, native_fmu, reduced_for_fmu, tmp_path,
-                                  interface):  # noqa: F811
-    """``fmpy.simulate_fmu`` of both FMUs over a run-up from -300 to 400 rad/s with a sine
-    on every force: Co-Simulation (exact steps) and Model Exchange (CVode at rtol 1e-8)
-    give the same outputs to 1e-12 of each output's peak.  One C model behind both
-    layers performs the same operations in the same order, and CVode, given the same
-    derivatives, takes the same steps: measured equal to the bit."""
-    steps = 400
-    signal, _, _ = driven(reduced_for_fmu, steps, lambda t: -300.0 + 700.0 * t / (steps * H))
-    results = []
-    for fmu in (native_fmu, native_fmi3):
-        job = dict(scenario="simulate", fmu=str(fmu), stop_time=steps * H, output_interval=H,
+def test_fmi3_equals_fmi2_in_fmpy(request, native_fmi3, native_fmu, reduced_for_fmu,
+                                  tmp_path, interface):  # noqa: F811
+    """``fmpy.simulate_fmu`` of both FMUs: Co-Simulation (exact steps) over a run-up from
+    -300 to 400 rad/s with a sine on every force, and Model Exchange (CVode at rtol 1e-7,
+    :data:`CVODE_JOB`, the Model Exchange test's: forces and speed held) give the same
+    outputs to 1e-12 of each output's peak.  One C model behind both layers performs the
+    same operations in the same order, and CVode, given the same derivatives, takes the
+    same steps: measured equal to the bit."""
+    if interface == "CoSimulation":
+        steps = 400
+        signal, _, _ = driven(reduced_for_fmu, steps,
+                              lambda t: -300.0 + 700.0 * t / (steps * H))
+        job = dict(scenario="simulate", stop_time=steps * H, output_interval=H,
                    input=signal)
-        if interface == "ModelExchange":
-            job.update(scenario="simulate_me", rtol=1e-8, output_interval=1e-5)
-        results.append(outputs_of(run_scenario(job, tmp_path), reduced_for_fmu))
-    two, three = results
-    assert two.shape == three.shape and len(two) >= steps
+        two = outputs_of(run_scenario(dict(job, fmu=str(native_fmu)), tmp_path),
+                         reduced_for_fmu)
+    else:
+        job = CVODE_JOB
+        two = request.getfixturevalue("fmi2_cvode_outputs")
+    three = outputs_of(run_scenario(dict(job, fmu=str(native_fmi3)), tmp_path),
+                       reduced_for_fmu)
+    assert two.shape == three.shape and len(two) >= 400
     peak = np.abs(two).max(axis=0)
     assert peak.max() > 0
     assert np.all(np.abs(three - two) <= 1e-12 * peak + 1e-15 * peak.max())
