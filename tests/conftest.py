@@ -130,13 +130,14 @@ def observed_rate(elements, errors) -> float:
 #: session's native FMU (tests/fmu_helpers.py) come after a few minutes of work that
 #: needs none: on a fresh environment that first native build also compiles the C
 #: toolchain's libraries for each platform (200 s), and the other worker should not
-#: spend it waiting.
-LONGEST_FIRST = ("test_native_fmu.py", "test_docs.py", "test_cli.py", "test_fmu.py",
-                 "test_sweep.py", "test_system_command.py", "test_closed_loop.py",
-                 "test_port_truth.py", "test_fmu_limits.py", "test_model_structure.py",
-                 "test_reduction.py", "test_identities.py", "test_hunting.py",
-                 "test_hunting_cosim.py", "test_compliance_checker.py", "test_hunting_cone.py",
-                 "test_bogie.py")
+#: spend it waiting.  The FMI 3.0 file comes early: its worker builds the FMI 3.0 FMU
+#: (which the native file's shared scenarios need too) while the other builds FMI 2.0.
+LONGEST_FIRST = ("test_native_fmu.py", "test_docs.py", "test_fmi3.py", "test_cli.py",
+                 "test_fmu.py", "test_sweep.py", "test_system_command.py",
+                 "test_closed_loop.py", "test_port_truth.py", "test_fmu_limits.py",
+                 "test_model_structure.py", "test_reduction.py", "test_identities.py",
+                 "test_hunting.py", "test_hunting_cosim.py", "test_compliance_checker.py",
+                 "test_hunting_cone.py", "test_bogie.py")
 
 
 def pytest_collection_modifyitems(items):

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -21,6 +20,8 @@ import pytest
 import scipy.linalg as sla
 from fmu_helpers import (ROOT, build_variant, constant_input, exact_outputs, fmpy_command,
                          relative, run_scenario)
+from native_helpers import (c_compiler, derivatives_command, description, exports_exactly,
+                            guid_of, linux_library, valgrind_clean)
 
 from wheelset.reduction import statespace
 
@@ -41,11 +42,6 @@ def driven(reduced, steps, speed):
         signal[name] = (1e4 * (1 - 0.1 * j) * np.sin(2 * np.pi * (30 + 17 * j) * t)).tolist()
     forces = np.column_stack([signal[n] for n in reduced.input_names])
     return signal, np.asarray(signal["omega"])[:-1], forces[:-1]
-
-
-def description(path):
-    with zipfile.ZipFile(path) as z:
-        return ET.fromstring(z.read("modelDescription.xml"))
 
 
 # --------------------------------------------------------------------------- the build
@@ -118,12 +114,6 @@ def test_generated_header_round_trips_every_double(native_fmu, native_build,
                                   np.transpose(table, (0, 2, 1)).ravel())
 
 
-def c_compiler() -> list[str]:
-    """gcc when the machine has it, else the ziglang package's zig cc."""
-    gcc = shutil.which("gcc") or shutil.which("cc")
-    return [gcc] if gcc else [sys.executable, "-m", "ziglang", "cc"]
-
-
 def test_the_shipped_sources_compile_without_a_warning(native_dir, tmp_path):
     """sources/ as a user compiles them: C99, -Wall -Wextra -pedantic, no warning."""
     sources = native_dir / "sources"
@@ -150,26 +140,7 @@ def fmi2_functions(native_dir):
                                     "linux64/WheelsetRu1sh.so"],
                          ids=["windows", "macos", "linux"])
 def test_every_binary_exports_every_fmi2_function(native_dir, binary):
-    _exports_exactly(native_dir / "binaries" / binary, fmi2_functions(native_dir), "fmi2")
-
-
-def _exports_exactly(binary: Path, functions: set[str], prefix: str) -> None:
-    """``binary`` (ELF, PE or Mach-O) exports every one of ``functions`` and nothing but
-    names with ``prefix`` and the linkers' own markers: two FMUs in one process share
-    nothing."""
-    import lief
-
-    parsed = lief.parse(str(binary))
-    if isinstance(parsed, lief.PE.Binary):
-        exported = {e.name for e in parsed.get_export().entries}
-    elif isinstance(parsed, lief.MachO.Binary):
-        exported = {s.name[1:] for s in parsed.exported_symbols if s.name.startswith("_")}
-    else:
-        exported = {s.name for s in parsed.exported_functions}
-    missing = functions - exported
-    assert not missing, f"{binary.name} does not export {sorted(missing)}"
-    linker = {"_init", "_fini", "__dso_handle", "_mh_dylib_header"}
-    assert {e for e in exported if not e.startswith(prefix)} <= linker
+    exports_exactly(native_dir / "binaries" / binary, fmi2_functions(native_dir), "fmi2")
 
 
 def test_linux_binary_needs_only_libc_and_libm_of_glibc_2_17(native_dir):
@@ -487,46 +458,9 @@ def test_many_simulations_in_one_process_then_a_normal_exit(native_dir):
 
 # --------------------------------------------------------------------------- C host
 
-def _guid(native_dir):
-    """The GUID (FMI 2.0) or the instantiation token (FMI 3.0) of an unzipped FMU."""
-    root = ET.parse(native_dir / "modelDescription.xml").getroot()
-    return root.get("guid") or root.get("instantiationToken")
-
-
-def _linux_library(native_dir) -> Path:
-    """The Linux binary of an unzipped native FMU of either FMI version."""
-    root = ET.parse(native_dir / "modelDescription.xml").getroot()
-    identifier = root.find("CoSimulation").get("modelIdentifier")
-    folder = "linux64" if root.get("fmiVersion") == "2.0" else "x86_64-linux"
-    return native_dir / "binaries" / folder / f"{identifier}.so"
-
-
-def _compile_host(source: Path, sources: Path, out: Path) -> Path:
-    """A C host from ``source`` against an FMU's ``sources`` folder (its FMI headers)."""
-    done = subprocess.run(c_compiler() + ["-std=c99", "-O2", "-g", "-Wall", "-Wextra", "-I",
-                                          str(sources), "-o", str(out), str(source), "-ldl",
-                                          "-lm"], capture_output=True, text=True)
-    assert done.returncode == 0 and "warning" not in done.stderr, done.stderr
-    return out
-
-
-@pytest.fixture(scope="session")
-def c_host(native_dir, tmp_path_factory) -> Path:
-    """tests/native/host.c compiled (gcc, or the ziglang package's zig cc)."""
-    return _compile_host(HERE / "native" / "host.c", native_dir / "sources",
-                         tmp_path_factory.mktemp("host") / "host")
-
-
-@pytest.fixture(scope="session")
-def c_host3(native_fmi3_dir, tmp_path_factory) -> Path:
-    """tests/native/host3.c, the FMI 3.0 host, compiled (gcc, or zig cc)."""
-    return _compile_host(HERE / "native" / "host3.c", native_fmi3_dir / "sources",
-                         tmp_path_factory.mktemp("host3") / "host3")
-
-
 def test_c_host_loads_two_instances_steps_restores_and_frees(c_host, native_dir):
     library = native_dir / "binaries" / "linux64" / "WheelsetRu1sh.so"
-    done = subprocess.run([str(c_host), str(library), _guid(native_dir), "check"],
+    done = subprocess.run([str(c_host), str(library), guid_of(native_dir), "check"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "all checks passed" in done.stdout
@@ -563,7 +497,7 @@ def test_windows_binary_runs_under_wine_and_equals_linux(c_host, windows_host, n
     command, env = windows_host
     dll = native_dir / "binaries" / "win64" / "WheelsetRu1sh.dll"
     library = native_dir / "binaries" / "linux64" / "WheelsetRu1sh.so"
-    guid = _guid(native_dir)
+    guid = guid_of(native_dir)
     done = subprocess.run(command + [str(dll), guid, "check"], capture_output=True,
                           text=True, timeout=600, env=env)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -599,7 +533,7 @@ def test_c_host_model_exchange_derivatives_are_the_state_equation(request, reduc
     host, folder = ((request.getfixturevalue("c_host"), request.getfixturevalue("native_dir"))
                     if version == 2 else (request.getfixturevalue("c_host3"),
                                           request.getfixturevalue("native_fmi3_dir")))
-    done = subprocess.run(_derivatives_command(host, folder, speed, r.n_states),
+    done = subprocess.run(derivatives_command(host, folder, speed, r.n_states),
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     printed = np.array([float(line) for line in done.stdout.split()])
@@ -617,36 +551,15 @@ def test_c_host_model_exchange_derivatives_are_the_state_equation(request, reduc
                                atol=1e-12 * np.abs(expected).max())
 
 
-def _derivatives_command(host, folder, speed, n_states):
-    """A C host's ``derivatives`` mode, with the states' and derivatives' first value
-    references read from the model description."""
-    root = ET.parse(folder / "modelDescription.xml").getroot()
-    refs = {sv.get("name"): sv.get("valueReference") for sv in root.find("ModelVariables")}
-    return [str(host), str(_linux_library(folder)), _guid(folder), "derivatives", repr(speed),
-            str(n_states), refs["x[1]"], refs["der(x[1])"]]
-
-
 @pytest.mark.parametrize("mode", ["check", "derivatives"])
 def test_c_host_runs_clean_under_valgrind(c_host, native_dir, reduced_for_fmu,
                                           mode):  # noqa: F811
     """Both modes of the C host (Co-Simulation with states and reset; Model Exchange with
     derivatives and directional derivatives) under valgrind: no error, no leak."""
-    command = ([str(c_host), str(_linux_library(native_dir)), _guid(native_dir), "check"]
+    command = ([str(c_host), str(linux_library(native_dir)), guid_of(native_dir), "check"]
                if mode == "check"
-               else _derivatives_command(c_host, native_dir, -450.0, reduced_for_fmu.n_states))
-    _valgrind_clean(command)
-
-
-def _valgrind_clean(command):
-    """``command`` under valgrind: exit 0, no memory error, no leak."""
-    valgrind = shutil.which("valgrind")
-    assert valgrind, "valgrind is not installed (.ci/run installs it: apt-get install valgrind)"
-    done = subprocess.run([valgrind, "--error-exitcode=3", "--leak-check=full",
-                           "--errors-for-leak-kinds=all", "--show-leak-kinds=all", *command],
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-4000:]
-    assert "ERROR SUMMARY: 0 errors" in done.stderr
-    assert "All heap blocks were freed" in done.stderr
+               else derivatives_command(c_host, native_dir, -450.0, reduced_for_fmu.n_states))
+    valgrind_clean(command)
 
 
 def test_the_build_checks_the_compiled_binarys_steps(native_fmu, native_build,
@@ -742,136 +655,6 @@ def test_c_matrix_exponential_of_the_stiff_step_matrix(c_expm, reduced_for_fmu):
         assert np.abs(got[half] - expected[half]).max() < 1e-13 * np.abs(expected[half]).max()
 
 
-# --------------------------------------------------------------------------- FMI 3.0
-
-def _variables(root):
-    """``{name: attributes}`` of a model description's variables, FMI 2.0 (a
-    ``ScalarVariable`` and its ``Real``) or FMI 3.0 (a ``Float64``) alike."""
-    found = {}
-    for sv in root.find("ModelVariables"):
-        attributes = dict(sv.attrib)
-        if sv.find("Real") is not None:
-            attributes.update(sv.find("Real").attrib)
-        found[sv.get("name")] = attributes
-    return found
-
-
-def test_build_fmu_fmi3_builds_and_validates_its_own_fmu(native_fmi3_build, tmp_path):
-    """``python3 build_fmu.py --fmi 3``: FMI 3.0 said, its own model identifier, the build
-    checks (table, binary) and the time-domain validation against the full model passed;
-    the pythonfmu backend builds FMI 2.0 only, and says so before any work."""
-    from terminal import redirected
-
-    fmu, run = native_fmi3_build
-    assert fmu.is_file()
-    assert "(FMI 3.0, model identifier WheelsetRu1shFmi3," in run.stdout
-    assert "compiled Linux binary: steps from random states" in run.stdout
-    assert "validation passed: every target met" in run.stdout
-    assert (fmu.parent / "ru1sh_fmi3_fmu_validation.md").is_file()
-    refused = redirected(["build_fmu.py", "--fmi", "3", "--backend", "pythonfmu"], tmp_path,
-                         timeout=120)
-    assert refused.returncode == 2
-    assert "--fmi 3: only the native backend builds FMI 3.0 FMUs" in refused.stderr
-    assert not list(tmp_path.iterdir())
-
-
-def test_fmi3_fmu_validates_and_has_the_fmi2_fmus_variables(native_fmi3, native_fmu):
-    """The FMI 3.0 FMU (fmpy validates it clean) declares the FMI 2.0 FMU's variables
-    with the same value references, causalities, units, ranges and starts, the same
-    derivative of each state, the same units, log categories and default experiment,
-    and the same dependencies of each output and initial unknown; plus ``time``, the
-    independent variable FMI 3.0 requires; under its own model identifier, with the
-    capabilities of the FMI 2.0 FMU."""
-    from fmpy.validation import validate_fmu
-
-    assert validate_fmu(str(native_fmi3)) == []
-    two, three = description(native_fmu), description(native_fmi3)
-    assert three.get("fmiVersion") == "3.0" and three.get("instantiationToken")
-    old, new = _variables(two), _variables(three)
-    time = new.pop("time")
-    assert (time["causality"], time["variability"], time["unit"]) == ("independent",
-                                                                    "continuous", "s")
-    assert int(time["valueReference"]) == len(old)  # after the model's: fmi3Functions.c
-    assert list(new) == list(old)
-    name_of = {2: {str(i + 1): n for i, n in enumerate(old)},
-               3: {a["valueReference"]: n for n, a in new.items()}}
-    for name, attributes in old.items():
-        mine = dict(new[name])
-        if "derivative" in attributes:  # FMI 2.0: the state's index; 3.0: its reference
-            assert name_of[3][mine.pop("derivative")] == name_of[2][attributes["derivative"]]
-            attributes = {k: v for k, v in attributes.items() if k != "derivative"}
-        assert mine == attributes, name
-    for tag in ("UnitDefinitions", "LogCategories", "DefaultExperiment"):
-        assert three.find(tag) is not None, tag
-    units = {u.get("name"): u.find("BaseUnit").attrib for u in three.find("UnitDefinitions")}
-    assert units == {**{u.get("name"): u.find("BaseUnit").attrib
-                        for u in two.find("UnitDefinitions")}, "s": {"s": "1"}}
-    assert three.find("DefaultExperiment").attrib == two.find("DefaultExperiment").attrib
-
-    def structure(version, root, tags):
-        return [(u.tag if version == 3 else tags[u.tag],
-                 name_of[version][u.get("valueReference" if version == 3 else "index")],
-                 sorted(name_of[version][d] for d in u.get("dependencies", "").split()))
-                for u in root]
-
-    fmi2 = [(tag, *rest) for tag, part in (("Output", "Outputs"),
-                                           ("ContinuousStateDerivative", "Derivatives"),
-                                           ("InitialUnknown", "InitialUnknowns"))
-            for _, *rest in structure(2, two.find(f"ModelStructure/{part}"),
-                                      {"Unknown": tag})]
-    assert structure(3, three.find("ModelStructure"), {}) == fmi2
-    for tag in ("ModelExchange", "CoSimulation"):
-        kind = three.find(tag)
-        assert kind.get("modelIdentifier") == "WheelsetRu1shFmi3"  # not the FMI 2.0 one
-        for flag in ("canGetAndSetFMUState", "canSerializeFMUState",
-                     "providesDirectionalDerivatives"):
-            assert kind.get(flag) == "true", (tag, flag)
-        assert kind.get("needsExecutionTool") == "false"
-
-
-def fmi3_functions(native_fmi3_dir):
-    """Every FMI 3.0 function name, from the standard's header shipped in the FMU."""
-    text = (native_fmi3_dir / "sources" / "fmi3Functions.h").read_text()
-    names = set(re.findall(r"#define (fmi3\w+)\s+fmi3FullName\(", text))
-    assert len(names) == 75
-    return names
-
-
-@pytest.mark.parametrize("binary", ["x86_64-windows/WheelsetRu1shFmi3.dll",
-                                    "x86_64-darwin/WheelsetRu1shFmi3.dylib",
-                                    "x86_64-linux/WheelsetRu1shFmi3.so"],
-                         ids=["windows", "macos", "linux"])
-def test_every_fmi3_binary_exports_every_fmi3_function(native_fmi3_dir, binary):
-    _exports_exactly(native_fmi3_dir / "binaries" / binary, fmi3_functions(native_fmi3_dir),
-                     "fmi3")
-
-
-def test_fmi3_sources_build_as_their_build_description_says(native_fmi3_dir, c_host3,
-                                                            tmp_path):
-    """``sources/buildDescription.xml`` lists the shipped C files; compiled as it says
-    (C99, -Wall -Wextra -pedantic: no warning) they give a library whose outputs equal
-    the shipped binary's, step for step."""
-    sources = native_fmi3_dir / "sources"
-    build = ET.parse(sources / "buildDescription.xml").getroot()
-    files = build.findall("BuildConfiguration/SourceFileSet/SourceFile")
-    assert build.find("BuildConfiguration").get("modelIdentifier") == "WheelsetRu1shFmi3"
-    assert sorted(f.get("name") for f in files) == sorted(p.name for p in sources.glob("*.c"))
-    library = tmp_path / "WheelsetRu1shFmi3.so"
-    done = subprocess.run(c_compiler() + ["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic",
-                                          "-shared", "-fPIC", "-o", str(library),
-                                          *(str(sources / f.get("name")) for f in files),
-                                          "-lm"], capture_output=True, text=True)
-    assert done.returncode == 0 and done.stderr == "", done.stderr
-    traces = [subprocess.run([str(c_host3), str(path), _guid(native_fmi3_dir), "trace"],
-                             capture_output=True, text=True, timeout=120, check=True).stdout
-              for path in (library, _linux_library(native_fmi3_dir))]
-    rebuilt, shipped = (np.loadtxt(t.splitlines(), ndmin=2) for t in traces)
-    # Another compiler may contract or reorder the sums: round-off of each output's peak.
-    peak = np.abs(shipped).max(axis=0)
-    assert np.all(np.abs(rebuilt - shipped) <= 1e-12 * peak + 1e-15 * peak.max())
-    assert shipped.shape == (200, 14) and peak.max() > 0
-
-
 @pytest.mark.parametrize("interface", ["CoSimulation", "ModelExchange"])
 def test_fmi3_equals_fmi2_in_fmpy(request, native_fmi3, native_fmu, reduced_for_fmu,
                                   tmp_path, interface):  # noqa: F811
@@ -898,43 +681,3 @@ def test_fmi3_equals_fmi2_in_fmpy(request, native_fmi3, native_fmu, reduced_for_
     peak = np.abs(two).max(axis=0)
     assert peak.max() > 0
     assert np.all(np.abs(three - two) <= 1e-12 * peak + 1e-15 * peak.max())
-
-
-def test_fmi3_c_host_checks_and_equals_the_fmi2_c_host(c_host3, native_fmi3_dir, c_host,
-                                                       native_dir, reduced_for_fmu):  # noqa: F811
-    """The FMI 3.0 host's checks (two instances, states, serialization, refused values,
-    steps and tokens, time, reset) pass, and its trace equals the FMI 2.0 host's on the
-    FMI 2.0 binary to 1e-12 of each output's peak (measured: equal to the bit)."""
-    vr_time = str(2 * reduced_for_fmu.n_states + 1 + reduced_for_fmu.n_inputs
-                  + reduced_for_fmu.n_outputs + 2)
-    assert vr_time == {sv.get("name"): sv.get("valueReference") for sv in ET.parse(
-        native_fmi3_dir / "modelDescription.xml").getroot().find("ModelVariables")}["time"]
-    library = _linux_library(native_fmi3_dir)
-    done = subprocess.run([str(c_host3), str(library), _guid(native_fmi3_dir), "check",
-                           vr_time], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert "all checks passed" in done.stdout
-    traces = []
-    for host, folder in ((c_host, native_dir), (c_host3, native_fmi3_dir)):
-        done = subprocess.run([str(host), str(_linux_library(folder)), _guid(folder), "trace"],
-                              capture_output=True, text=True, timeout=120)
-        assert done.returncode == 0, done.stderr[-3000:]
-        traces.append(np.loadtxt(done.stdout.splitlines(), ndmin=2))
-    two, three = traces
-    peak = np.abs(two).max(axis=0)
-    assert two.shape == three.shape == (200, 14) and peak.max() > 0
-    assert np.all(np.abs(three - two) <= 1e-12 * peak + 1e-15 * peak.max())
-
-
-@pytest.mark.parametrize("mode", ["check", "derivatives"])
-def test_fmi3_c_host_runs_clean_under_valgrind(c_host3, native_fmi3_dir, reduced_for_fmu,
-                                               mode):  # noqa: F811
-    """Both modes of the FMI 3.0 host under valgrind: no error, no leak (the FMI 3.0
-    layer allocates with calloc and frees what it allocates, also for refused
-    instantiations and deserializations)."""
-    r = reduced_for_fmu
-    vr_time = str(2 * r.n_states + 1 + r.n_inputs + r.n_outputs + 2)
-    command = ([str(c_host3), str(_linux_library(native_fmi3_dir)), _guid(native_fmi3_dir),
-                "check", vr_time] if mode == "check"
-               else _derivatives_command(c_host3, native_fmi3_dir, -450.0, r.n_states))
-    _valgrind_clean(command)
