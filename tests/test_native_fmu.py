@@ -257,8 +257,7 @@ def test_directional_derivatives_are_the_state_space_matrices(request, reduced_f
     assert any("expected an output or a state derivative" in line for line in got["log"])
 
 
-def test_an_implicit_integrator_takes_steps_forward_euler_cannot(versioned_fmu,
-                                                                reduced_for_fmu,
+def test_an_implicit_integrator_takes_steps_forward_euler_cannot(native_fmu, reduced_for_fmu,
                                                                 tmp_path):  # noqa: F811
     """A Model Exchange host with backward Euler (one Newton step on the FMU's derivatives
     with its Jacobian from ``fmi2GetDirectionalDerivative``), at 50 times forward Euler's
@@ -270,7 +269,7 @@ def test_an_implicit_integrator_takes_steps_forward_euler_cannot(versioned_fmu,
     speed = -350.0
     h = 50 * euler_limit(r).step
     steps = 200
-    got = run_scenario(dict(scenario="implicit_euler", fmu=str(versioned_fmu),
+    got = run_scenario(dict(scenario="implicit_euler", fmu=str(native_fmu),
                             values={"omega": speed, **FORCE}, h=h, steps=steps), tmp_path)
     u = np.array([FORCE.get(name, 0.0) for name in r.input_names])
     A = r.A(speed)
