@@ -73,7 +73,7 @@ def main() -> int:
 
     print(f"os.cpu_count() = {os.cpu_count()}, one core kept busy by a second process; "
           f"median of {args.repeat} runs of each command")
-    print(f"| command | no BLAS variable [s] | OPENBLAS_NUM_THREADS=1 [s] | ratio |")
+    print("| command | no BLAS variable [s] | OPENBLAS_NUM_THREADS=1 [s] | ratio |")
     print("|---|---:|---:|---:|")
     ok = True
     for name in commands:

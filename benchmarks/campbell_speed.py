@@ -150,7 +150,7 @@ def main() -> int:
         t_command = time.perf_counter() - t0
 
     speedup = t_ross / t_ours
-    print(f"| | speeds | per speed [ms] | ROSS / this |")
+    print("| | speeds | per speed [ms] | ROSS / this |")
     print("|---|---:|---:|---:|")
     print(f"| our sweep (mode continuation), {len(campbell.kinds)} branches | "
           f"{len(speeds)} | {1e3 * t_ours:.2f} | {speedup:.0f}x |")

@@ -591,6 +591,6 @@ SCENARIOS.update(simulate_me=simulate_me, set_status=set_status, until_refused=u
 
 
 if __name__ == "__main__":
-    from wheelset.fmu import run_then_exit
+    from wheelset.commandline import run_then_exit
 
     run_then_exit(lambda: main(*sys.argv[1:3]) or 0)

@@ -94,6 +94,6 @@ def main(job_file, result_file):
 
 
 if __name__ == "__main__":
-    from wheelset.fmu import run_then_exit
+    from wheelset.commandline import run_then_exit
 
     run_then_exit(lambda: main(*sys.argv[1:3]))

@@ -1,5 +1,7 @@
 """What every command shares: the form of its error messages, ``--quiet`` and the
-progress it draws, and the check for an optional extra it needs.
+progress it draws, the check for an optional extra it needs, and the ending of a
+process that has run pythonfmu FMUs
+(:func:`~wheelset.commandline.run_then_exit`).
 
 A request that cannot be met prints one message in argparse's own form, ``PROG: error:
 MESSAGE`` (``wheelset reduce: error: ...``, ``build_fmu.py: error: ...``), and exits
@@ -14,7 +16,8 @@ import importlib.util
 import math
 import os
 import sys
-from typing import Callable
+import traceback
+from typing import Callable, NoReturn
 
 from .exceptions import EigenSolverError, FmuBuildError
 from .progress import Stages, wanted
@@ -138,3 +141,30 @@ def missing_extra(prog: str, extra: str, packages) -> int | None:
         return None
     return error(prog, f"needs {' and '.join(missing)}, of the {extra} extra: "
                        f"python3 -m pip install 'wheelset[{extra}]'")
+
+
+def run_then_exit(main: Callable[[], int], failure_code: int = 1) -> NoReturn:
+    """Run ``main`` and end the process with its exit code through ``os._exit`` after
+    flushing the streams; an exception prints its traceback and exits ``failure_code``.
+    ``SystemExit`` (argparse's usage error, ``sys.exit``) is no failure of the code: it
+    exits with its own status as the interpreter would, without a traceback.
+
+    For every process that has run a pythonfmu FMU: its wrapper library can abort during
+    interpreter shutdown (heap corruption in exit-time destructors, after the work is
+    done), and that must not turn a finished run into a failure.
+    """
+    try:
+        code = main()
+    except SystemExit as exc:
+        code = exc.code
+        if code is None:
+            code = 0
+        elif not isinstance(code, int):  # sys.exit("message"): printed, status 1
+            print(code, file=sys.stderr)
+            code = 1
+    except BaseException:
+        traceback.print_exc()
+        code = failure_code
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)

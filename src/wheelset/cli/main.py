@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 from .. import __version__
-from ..commandline import parse, reported
+from ..commandline import parse, reported, run_then_exit
 from ..threads import blas_threads
 from .analysis import add_analysis_commands
 from .hunting import add_hunting_command
@@ -45,7 +45,5 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``wheelset`` with ``argv`` (default: the process's arguments); its exit status."""
     args = parse(build_parser(), argv)
     if args.command == "system":  # runs pythonfmu FMUs: end through os._exit
-        from ..fmu import run_then_exit
-
         run_then_exit(lambda: run_command(args))
     return run_command(args)

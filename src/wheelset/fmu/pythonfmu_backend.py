@@ -21,18 +21,15 @@ dependencies (an output depends on a force input directly only where the feedthr
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import sys
 import tempfile
-import traceback
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
-from typing import Callable, NoReturn
 
 import numpy as np
 
+from ..commandline import run_then_exit  # noqa: F401  (the FMU package's too)
 from ..exceptions import FmuBuildError
 from ..fileio import atomic_path
 from ..reduction import statespace, stepping
@@ -115,33 +112,6 @@ def finish_model_description(xml: bytes, reduced: ReducedModel, step: float,
                        default_experiment(step, options.experiment_steps, options.tolerance),
                        output_dependencies(reduced, options.feedthrough_tolerance),
                        "constant")
-
-
-def run_then_exit(main: Callable[[], int], failure_code: int = 1) -> NoReturn:
-    """Run ``main`` and end the process with its exit code through ``os._exit`` after
-    flushing the streams; an exception prints its traceback and exits ``failure_code``.
-    ``SystemExit`` (argparse's usage error, ``sys.exit``) is no failure of the code: it
-    exits with its own status as the interpreter would, without a traceback.
-
-    For every process that has run a pythonfmu FMU: its wrapper library can abort during
-    interpreter shutdown (heap corruption in exit-time destructors, after the work is
-    done), and that must not turn a finished run into a failure.
-    """
-    try:
-        code = main()
-    except SystemExit as exc:
-        code = exc.code
-        if code is None:
-            code = 0
-        elif not isinstance(code, int):  # sys.exit("message"): printed, status 1
-            print(code, file=sys.stderr)
-            code = 1
-    except BaseException:
-        traceback.print_exc()
-        code = failure_code
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
 
 
 def replace_member(fmu: Path, member: str, data: bytes, target: Path) -> None:
