@@ -289,8 +289,8 @@ def _direct_dependencies(reduced: ReducedModel, options: FmuOptions) -> dict[str
             for i, name in enumerate(reduced.output_names)}
 
 
-def _header_elements(root: ET.Element, reduced: ReducedModel, identifier: str, step: float,
-                     options: FmuOptions, fmi_version: int, units: set[str]) -> None:
+def _header_elements(root: ET.Element, step: float, options: FmuOptions, fmi_version: int,
+                     units: set[str]) -> None:
     """``UnitDefinitions``, ``LogCategories`` and ``DefaultExperiment``."""
     unit_definitions = ET.SubElement(root, "UnitDefinitions")
     for unit in sorted(units):
@@ -348,8 +348,7 @@ def model_description(reduced: ReducedModel, identifier: str, guid: str, step: f
         for name in c_sources(2):
             ET.SubElement(files, "File", name=name)
     entries = _entries(reduced, options)
-    _header_elements(root, reduced, identifier, step, options, 2,
-                     {e.values["unit"] for e in entries if "unit" in e.values})
+    _header_elements(root, step, options, 2, {e.values["unit"] for e in entries if "unit" in e.values})
     model_variables = ET.SubElement(root, "ModelVariables")
     index = {e.name: str(i + 1) for i, e in enumerate(entries)}
     for e in entries:
@@ -360,22 +359,39 @@ def model_description(reduced: ReducedModel, identifier: str, guid: str, step: f
         ET.SubElement(sv, "Real", {k: real[k] for k in ("unit", "min", "max", "start",
                                                          "derivative") if k in real})
     structure = ET.SubElement(root, "ModelStructure")
-    outputs = ET.SubElement(structure, "Outputs")
-    derivatives = ET.SubElement(structure, "Derivatives")
-    initial = ET.SubElement(structure, "InitialUnknowns")
-    dependencies = {name: " ".join(sorted((index[d] for d in depends), key=int))
-                    for name, depends in _direct_dependencies(reduced, options).items()}
-    for name, refs in dependencies.items():
-        ET.SubElement(outputs, "Unknown", index=index[name], dependencies=refs,
-                      dependenciesKind=" ".join("constant" for _ in refs.split()))
-    derivative_names = [e.name for e in entries if e.kind == "derivative"]
-    for name in derivative_names:
-        ET.SubElement(derivatives, "Unknown", index=index[name])
-    for name, refs in dependencies.items():
-        ET.SubElement(initial, "Unknown", index=index[name], dependencies=refs)
-    for name in derivative_names:
-        ET.SubElement(initial, "Unknown", index=index[name])
+    parts = {kind: ET.SubElement(structure, kind)
+             for kind in ("Outputs", "Derivatives", "InitialUnknowns")}
+    _model_structure(entries, _direct_dependencies(reduced, options), index, "index",
+                     lambda kind: (parts[kind], "Unknown"))
     return in_schema_order(root)
+
+
+def _model_structure(entries: list[_Entry], dependencies: dict[str, list[str]],
+                     ref: dict[str, str], key: str, place) -> None:
+    """The model structure's unknowns, the same for both versions: each output with the
+    variables it depends on directly (their ``ref``, ascending, all ``constant``), each
+    state derivative, then the initial unknowns (the outputs with the same dependencies,
+    and the derivatives).  ``place(kind)`` gives the parent element and the tag of an
+    unknown of ``kind`` (FMI 2.0's ``Outputs``, ``Derivatives``, ``InitialUnknowns``);
+    ``key`` names the attribute that refers to a variable (``index`` or
+    ``valueReference``)."""
+    refs = {name: " ".join(sorted((ref[d] for d in depends), key=int))
+            for name, depends in dependencies.items()}
+    derivatives = [e.name for e in entries if e.kind == "derivative"]
+
+    def unknown(kind: str, name: str, **attributes: str) -> None:
+        parent, tag = place(kind)
+        ET.SubElement(parent, tag, {key: ref[name], **attributes})
+
+    for name, depends in refs.items():
+        unknown("Outputs", name, dependencies=depends,
+                dependenciesKind=" ".join("constant" for _ in depends.split()))
+    for name in derivatives:
+        unknown("Derivatives", name)
+    for name, depends in refs.items():
+        unknown("InitialUnknowns", name, dependencies=depends)
+    for name in derivatives:
+        unknown("InitialUnknowns", name)
 
 
 def _fmi3_description(reduced: ReducedModel, identifier: str, token: str, step: float,
@@ -394,8 +410,7 @@ def _fmi3_description(reduced: ReducedModel, identifier: str, token: str, step: 
         providesIntermediateUpdate="false", mightReturnEarlyFromDoStep="false",
         canReturnEarlyAfterIntermediateUpdate="false", hasEventMode="false"))
     entries = _entries(reduced, options)
-    _header_elements(root, reduced, identifier, step, options, 3,
-                     {e.values["unit"] for e in entries if "unit" in e.values} | {"s"})
+    _header_elements(root, step, options, 3, {e.values["unit"] for e in entries if "unit" in e.values} | {"s"})
     model_variables = ET.SubElement(root, "ModelVariables")
     ET.SubElement(model_variables, "Float64", dict(
         name="time", valueReference=str(len(entries)), description="simulation time",
@@ -407,19 +422,10 @@ def _fmi3_description(reduced: ReducedModel, identifier: str, token: str, step: 
             attributes["derivative"] = ref[e.name[4:-1]]
         ET.SubElement(model_variables, "Float64", attributes)
     structure = ET.SubElement(root, "ModelStructure")
-    dependencies = {name: " ".join(sorted((ref[d] for d in depends), key=int))
-                    for name, depends in _direct_dependencies(reduced, options).items()}
-    for name, refs in dependencies.items():
-        ET.SubElement(structure, "Output", valueReference=ref[name], dependencies=refs,
-                      dependenciesKind=" ".join("constant" for _ in refs.split()))
-    derivative_names = [e.name for e in entries if e.kind == "derivative"]
-    for name in derivative_names:
-        ET.SubElement(structure, "ContinuousStateDerivative", valueReference=ref[name])
-    for name, refs in dependencies.items():
-        ET.SubElement(structure, "InitialUnknown", valueReference=ref[name],
-                      dependencies=refs)
-    for name in derivative_names:
-        ET.SubElement(structure, "InitialUnknown", valueReference=ref[name])
+    tags = {"Outputs": "Output", "Derivatives": "ContinuousStateDerivative",
+            "InitialUnknowns": "InitialUnknown"}
+    _model_structure(entries, _direct_dependencies(reduced, options), ref, "valueReference",
+                     lambda kind: (structure, tags[kind]))
     ET.indent(root, "  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 

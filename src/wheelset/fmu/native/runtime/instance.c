@@ -174,15 +174,20 @@ Status get_nominals(ModelInstance *instance, const char *function, double nomina
 
 /* ------------------------------------------------------------------ FMU states */
 
-Status get_fmu_state(ModelInstance *instance, const char *function, void **state) {
-    if (!not_null(instance, function, state, "FMUState")) return StatusError;
-    ModelValues *saved = *state;
-    if (saved == NULL) saved = allocate(&instance->host, 1, sizeof(ModelValues));
-    if (saved == NULL) {
+/* Where a state is saved: the host's state to overwrite, or a new one (NULL and logged
+ * when out of memory). */
+static ModelValues *state_buffer(ModelInstance *instance, const char *function, void *state) {
+    ModelValues *saved = state ? state : allocate(&instance->host, 1, sizeof(ModelValues));
+    if (saved == NULL)
         log_message(&instance->host, StatusError, "logStatusError", "%s: out of memory",
                     function);
-        return StatusError;
-    }
+    return saved;
+}
+
+Status get_fmu_state(ModelInstance *instance, const char *function, void **state) {
+    if (!not_null(instance, function, state, "FMUState")) return StatusError;
+    ModelValues *saved = state_buffer(instance, function, *state);
+    if (saved == NULL) return StatusError;
     *saved = instance->values;
     *state = saved;
     return StatusOK;
@@ -242,13 +247,8 @@ Status deserialize_fmu_state(ModelInstance *instance, const char *function,
                     "GUID)", function, size, (size_t)SERIALIZED_SIZE);
         return StatusError;
     }
-    ModelValues *saved = *state;
-    if (saved == NULL) saved = allocate(&instance->host, 1, sizeof(ModelValues));
-    if (saved == NULL) {
-        log_message(&instance->host, StatusError, "logStatusError", "%s: out of memory",
-                    function);
-        return StatusError;
-    }
+    ModelValues *saved = state_buffer(instance, function, *state);
+    if (saved == NULL) return StatusError;
     memcpy(saved, bytes + sizeof(MODEL_GUID), sizeof(ModelValues));
     *state = saved;
     return StatusOK;
