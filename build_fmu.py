@@ -1,13 +1,18 @@
 """Build, check and validate the wheelset FMU.
 
     python build_fmu.py [MODEL] [--fmax HZ | --modes N] [--backend native|pythonfmu]
-                        [--fmi 2|3] [-o build/NAME.fmu] [--quiet]
+                        [--fmi 2|3] [--supports ground|free]
+                        [--contact linear [--system SYSTEM.toml]]
+                        [-o build/NAME.fmu] [--quiet]
 
 Reduces the model (default ``models/ru1sh_wheelset.toml``), packages the FMU (atomically:
 a failed build leaves none) with the chosen backend (``native``, the default: generated
 C compiled for Linux, Windows and macOS, no Python at run time; ``pythonfmu``: the
 Python slave; ``--fmi 3``: an FMI 3.0 FMU from the same C model, named
-``NAME_fmi3.fmu`` with model identifier ``...Fmi3``), checks its speed table against
+``NAME_fmi3.fmu`` with model identifier ``...Fmi3``; ``--supports free --contact
+linear``: the free wheelset standing on the linear wheel-rail contacts of a system file,
+default ``systems/closed_loop.toml``, the rails' motion as inputs, FMU
+``NAME_free_contact.fmu``), checks its speed table against
 the exact steps over a fine speed grid, checks its model description with fmpy,
 validates it in the time domain against the full finite-element model, writes the
 report under ``build/`` and prints the result table.  Exit status 0 when every target is met; 1 when a
@@ -47,6 +52,7 @@ from wheelset.plots import validation as plots  # noqa: E402
 from wheelset.progress import Stages, wanted  # noqa: E402
 from wheelset.reduction import ReductionOptions  # noqa: E402
 from wheelset.threads import blas_threads  # noqa: E402
+from wheelset.vehicle import embedded_contact  # noqa: E402
 
 PROG = "build_fmu.py"
 
@@ -61,6 +67,13 @@ def parse(argv):
     parser.add_argument("--supports", choices=SUPPORTS, default="ground",
                         help="ground: bearings are springs to a fixed axle box (default); "
                              "free: the journals are force inputs (FMU NAME_free)")
+    parser.add_argument("--contact", choices=("none", "linear"), default="none",
+                        help="linear: the wheel-rail contacts inside the FMU (with "
+                             "--supports free): rail positions and rates in, contact forces "
+                             "out (FMU NAME_free_contact)")
+    parser.add_argument("--system", default="systems/closed_loop.toml",
+                        help="system file whose [contact] gives the contact springs and "
+                             "dampers of --contact linear (default systems/closed_loop.toml)")
     parser.add_argument("--backend", choices=BACKENDS, default="native",
                         help="native (C, no Python at run time; default) or pythonfmu")
     parser.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
@@ -70,6 +83,9 @@ def parse(argv):
                                                "build/<model name>_fmi3.fmu for --fmi 3)")
     add_quiet(parser)
     args = parser.parse_args(argv)
+    if args.contact != "none" and args.supports != "free":
+        parser.error(f"--contact {args.contact}: needs --supports free (the contact replaces "
+                     "the ground the bearings stand on)")
     if args.fmi != 2 and args.backend != "native":
         parser.error(f"--fmi {args.fmi}: only the native backend builds FMI {args.fmi}.0 "
                      f"FMUs (the {args.backend} backend builds FMI 2.0)")
@@ -105,6 +121,10 @@ def build_and_validate(args, stage: Stages) -> int:
                                                    supports=args.supports))
     stage(f"reducing {model.source} ({args.supports} supports)")
     reduced = reduce_for_fmu(model, options, progress=stage.enabled)
+    if args.contact == "linear":
+        laws = embedded_contact.laws_from_system(args.system, model)
+        reduced = embedded_contact.with_contact(reduced, laws)
+        print(f"contact inside: {embedded_contact.summary(laws)} (from {args.system})")
     name = reduced.metadata["model_name"]  # the model's, with the variant
     if args.fmi != 2:
         name = f"{name}_fmi{args.fmi}"  # the FMU, its report and its plots

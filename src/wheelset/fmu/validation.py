@@ -163,18 +163,31 @@ def fe_eigenvalues(model: Model, speed: float, band: float, matrices=None,
     return np.array([k[0] for k in keep]), tuple(k[1] for k in keep)
 
 
-def pulse_input(input_names, speed: float, options: ValidationOptions) -> np.ndarray:
+#: Units of the inputs the validation pulses: forces and moments (a rail position input
+#: of a wheelset on its contact stays at rest; the forces on its wheels excite it).
+PULSED_UNITS = ("N", "N.m")
+
+
+def pulse_amplitudes(input_units, options: ValidationOptions) -> np.ndarray:
+    """The pulse's amplitude on every input: ``pulse_force * (1 - 0.13 j) * (-1)^j`` on
+    the ``j``-th input, 0 on an input that is not a force or a moment."""
+    return np.array([options.pulse_force * (1.0 - 0.13 * j) * (-1.0) ** j
+                     if unit in PULSED_UNITS else 0.0 for j, unit in enumerate(input_units)])
+
+
+def pulse_input(reduced: ReducedModel, speed: float, options: ValidationOptions) -> np.ndarray:
     """fmpy input signal: ``omega`` held at ``speed``, a rectangular pulse of distinct
-    amplitude and sign on every force input (amplitudes ``pulse_force * (1 - 0.13 j)``)."""
+    amplitude and sign on every force input (:func:`pulse_amplitudes`)."""
     t_end = options.pulse_duration
     times = np.array([0.0, t_end, t_end, options.duration])
     on = np.array([1.0, 1.0, 0.0, 0.0])
     signal = np.zeros(len(times), dtype=[("time", float), ("omega", float)]
-                      + [(name, float) for name in input_names])
+                      + [(name, float) for name in reduced.input_names])
     signal["time"] = times
     signal["omega"] = speed
-    for j, name in enumerate(input_names):
-        signal[name] = on * options.pulse_force * (1.0 - 0.13 * j) * (-1.0) ** j
+    for name, amplitude in zip(reduced.input_names,
+                               pulse_amplitudes(reduced.input_units, options)):
+        signal[name] = on * amplitude
     return signal
 
 
@@ -185,7 +198,7 @@ def simulate(fmu_path: str, reduced: ReducedModel, speed: float,
 
     result = simulate_fmu(str(fmu_path), stop_time=options.duration,
                           output_interval=options.sample_interval,
-                          input=pulse_input(reduced.input_names, speed, options),
+                          input=pulse_input(reduced, speed, options),
                           output=list(reduced.output_names))
     outputs = np.column_stack([result[name] for name in reduced.output_names])
     if len(result) < round(options.duration / options.sample_interval):
@@ -200,7 +213,7 @@ def free_response_start(reduced: ReducedModel, speed: float,
     :func:`pulse_input`, then ``settle`` of free response (exact exponentials)."""
     A, B = reduced.A(speed), reduced.B
     n, m = B.shape
-    u = np.array([options.pulse_force * (1.0 - 0.13 * j) * (-1.0) ** j for j in range(m)])
+    u = pulse_amplitudes(reduced.input_units, options)
     augmented = np.zeros((n + m, n + m))
     augmented[:n, :n], augmented[:n, n:] = A, B
     x = sla.expm(augmented * options.pulse_duration)[:n, n:] @ u
@@ -286,6 +299,11 @@ def validate(fmu_path: str, model: Model, reduced: ReducedModel,
         raise ValueError(f"sample_interval: Nyquist frequency {nyquist:g} Hz is not above "
                          f"the reduction band {band:g} Hz")
     matrices = assemble(model, supports=reduced.metadata.get("supports", "ground"))
+    from ..vehicle import embedded_contact
+
+    laws = embedded_contact.laws_from_metadata(reduced)
+    if laws:  # the wheelset stands on its contact: so does the full model
+        matrices = embedded_contact.full_matrices(model, matrices, laws)
     results = []
     for speed in validation_speeds(reduced) if speeds is None else speeds:
         time, outputs = simulate(fmu_path, reduced, speed, options)

@@ -203,11 +203,17 @@ class ReducedModel:
         lam, V = np.linalg.eig(self.A(speed))
         r = self.rigid_coordinates
         if r:
-            mass, _, gyroscopic, damping, _ = self.second_order()
-            block = (speed * gyroscopic + damping)[:r, :r]
+            mass, stiffness, gyroscopic, damping, _ = self.second_order()
+            # the rigid coordinates the stiffness leaves free (all of them, but for a
+            # wheelset standing on its contact: wheelset.vehicle.embedded_contact)
+            _, s_k, vt = np.linalg.svd(stiffness[:r, :r])
+            free = vt[s_k <= 1e-12 * np.abs(stiffness).max()].T
+            r_free = free.shape[1]
+            block = free.T @ (speed * gyroscopic + damping)[:r, :r] @ free
             scale = np.abs(speed * gyroscopic + damping).max()
             sigma = np.linalg.svd(block, compute_uv=False)
-            zeros = r + int(np.sum(sigma <= 1e-12 * scale)) if scale > 0 else 2 * r
+            zeros = (r_free + int(np.sum(sigma <= 1e-12 * scale)) if scale > 0
+                     else 2 * r_free)
             k = mass.shape[0]
             share = (np.abs(V[:r]) ** 2).sum(axis=0) / (np.abs(V[:k]) ** 2).sum(axis=0)
             candidates = np.flatnonzero(share >= content)

@@ -1,0 +1,213 @@
+"""The wheel-rail contact inside the wheelset FMU: the free wheelset standing on its
+linearised contact springs and dampers, with the rails' motion as inputs.
+
+Why: the contact is the stiffest spring of the vehicle loop (1e9 N/m vertically).  Cut
+there, an explicit co-simulation master turns it into a negative damper and needs steps
+of 1e-5 s (README, "Coupling to a vehicle model").  Inside the FMU the exact
+zero-order-hold step integrates it at no extra cost, and the loop is cut at the primary
+suspension, a hundred times softer.
+
+The model
+---------
+Under each wheel a spring and damper per track axis ``a`` in ``(y, z)`` (stiffness
+``k_a``, damping ``c_a``, :class:`wheelset.vehicle.track.SpringDamper`; the contact has
+no longitudinal spring) act between the contact point (displacement ``d_a = S_a q``,
+:mod:`wheelset.fe.ports`) and the rail (position ``r_a``, rate ``r'_a``).  The force on
+the wheel is
+
+    F_rail_a = -k_a (d_a - r_a) - c_a (d'_a - r'_a),
+
+the contact law of the closed loop's contact component
+(:func:`wheelset.vehicle.track.contact_force`).  By virtual work it loads the mesh with
+``S_a^T F_rail_a``, so the equations of motion gain ``sum k_a S_a^T S_a`` in the
+stiffness and ``sum c_a S_a^T S_a`` in the stationary damping, and the rail enters as
+the load ``S_a^T (k_a r_a + c_a r'_a)``.  Both the full mesh
+(:func:`contact_springs`) and a reduced model (:func:`with_contact`, in its Ritz
+coordinates, where ``S_a`` is the row of the output ``d_{wheel}_a``) take the same
+terms; the reduced model keeps its second-order matrices, so the FMU's damping
+parameters still re-derive its state matrix.
+
+Ports added to the free wheelset's (whose inputs all stay: a force ``F_{wheel}_*`` on
+a wheel acts besides the contact's, for a user's own creep forces):
+
+- inputs ``r_{wheel}_y``, ``r_{wheel}_z`` [m] (lateral alignment, vertical profile
+  under the wheel, track frame) and their rates ``r_rate_{wheel}_y``,
+  ``r_rate_{wheel}_z`` [m/s];
+- outputs ``F_rail_{wheel}_y``, ``F_rail_{wheel}_z`` [N], the contact force on the
+  wheel, a direct function of the rail inputs (feedthrough ``k_a``, ``c_a``).
+
+The rigid motions the contact does not hold (longitudinal translation and yaw: no
+longitudinal spring) stay free: the primary suspension holds them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import track
+from ..fe.assembly import Matrices
+from ..fe.model import Model
+from ..reduction.statespace import ReducedModel, speed_affine
+
+#: The contact's axes: lateral and vertical (track frame), the index into a
+#: :class:`~wheelset.vehicle.track.SpringDamper`'s per-axis tuples.
+AXES = (("y", 1), ("z", 2))
+
+
+def rail_inputs(wheel: str) -> tuple[str, ...]:
+    """The rail inputs of one wheel: positions, then rates."""
+    return tuple([f"r_{wheel}_{a}" for a, _ in AXES] + [f"r_rate_{wheel}_{a}" for a, _ in AXES])
+
+
+def force_outputs(wheel: str) -> tuple[str, ...]:
+    """The contact-force outputs of one wheel."""
+    return tuple(f"F_rail_{wheel}_{a}" for a, _ in AXES)
+
+
+def contact_laws(contacts: dict) -> dict:
+    """Wheel name -> :class:`~wheelset.vehicle.track.SpringDamper` of the contacts of a
+    system description (:class:`~wheelset.vehicle.track.ContactParameters` by wheel)."""
+    return {wheel: track.contact_rail(params)[1] for wheel, params in contacts.items()}
+
+
+def _check_wheels(laws: dict, wheels, what: str) -> None:
+    missing = [w for w in laws if w not in wheels]
+    if missing or not laws:
+        raise ValueError(f"contact: {what} has the wheels {', '.join(wheels)}; the contact "
+                         f"names {', '.join(laws) or 'none'}")
+
+
+def contact_springs(model: Model, matrices: Matrices, laws: dict
+                    ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """``(K_c, C_c)`` of the contacts on the full mesh: ``sum S^T diag(k) S`` and
+    ``sum S^T diag(c) S`` with ``S`` the contact point's track-frame kinematics."""
+    from .coupled import interface_points
+
+    points = interface_points(model, matrices)
+    _check_wheels(laws, points.wheels, f"the model {model.source}")
+    n = matrices.n_dof
+    K, C = np.zeros((n, n)), np.zeros((n, n))
+    for wheel, law in laws.items():
+        s = points.contact[wheel]
+        K += s.T @ np.diag(law.stiffness) @ s
+        C += s.T @ np.diag(law.damping) @ s
+    return sp.csr_matrix(K), sp.csr_matrix(C)
+
+
+def full_matrices(model: Model, matrices: Matrices, laws: dict) -> Matrices:
+    """The free wheelset's assembled ``matrices`` standing on the contacts: the contact
+    springs in ``K``, their dampers in the stationary ``C_bearing``."""
+    K, C = contact_springs(model, matrices, laws)
+    return dataclasses.replace(matrices, K=(matrices.K + K).tocsr(),
+                               C_bearing=(matrices.C_bearing + C).tocsr())
+
+
+def with_contact(reduced: ReducedModel, laws: dict) -> ReducedModel:
+    """The reduced free wheelset ``reduced`` standing on the contacts ``laws`` (wheel ->
+    :class:`~wheelset.vehicle.track.SpringDamper`): the module's model, with its rail
+    inputs and contact-force outputs appended (per wheel, in the order of ``laws``).
+
+    Raises
+    ------
+    ValueError
+        For a model that is not a free wheelset (no journal force inputs), that has a
+        contact inside already, or that lacks a wheel of ``laws``.
+    """
+    if reduced.metadata.get("supports") != "free":
+        raise ValueError("contact: the wheelset must be the free variant (supports "
+                         "'free'): the contact replaces the ground the bearings stand on")
+    if reduced.metadata.get("contact"):
+        raise ValueError("contact: the model has its contact inside already")
+    wheels = [n[2:-2] for n in reduced.output_names if n.startswith("d_") and n.endswith("_y")]
+    _check_wheels(laws, wheels, "the reduced model")
+    k = reduced.mass.shape[0]
+    stiffness = np.array(reduced.stiffness)
+    damping = np.array(reduced.bearing_damping)
+    B, C, D = np.array(reduced.B), np.array(reduced.C), np.array(reduced.D)
+    new_B, new_C, new_D = [], [], []
+    in_names, in_units, out_names, out_units = [], [], [], []
+    m0, n_rail = len(reduced.input_names), 4 * len(laws)
+    for w, (wheel, law) in enumerate(laws.items()):
+        rows = {a: C[reduced.output_index(f"d_{wheel}_{a}"), :k] for a, _ in AXES}
+        for a, i in AXES:
+            s = rows[a]
+            stiffness += law.stiffness[i] * np.outer(s, s)
+            damping += law.damping[i] * np.outer(s, s)
+        # rail positions then rates: the load S^T (k r + c r') through the wheel's force
+        # column of B, which is S^T by virtual work
+        force_columns = {a: B[:, reduced.input_index(f"F_{wheel}_{a}")] for a, _ in AXES}
+        for coefficient in ("stiffness", "damping"):
+            for a, i in AXES:
+                new_B.append(getattr(law, coefficient)[i] * force_columns[a])
+        in_names += rail_inputs(wheel)
+        in_units += ["m", "m", "m/s", "m/s"]
+        for j, (a, i) in enumerate(AXES):
+            row = np.zeros(2 * k)
+            row[:k] = -law.stiffness[i] * rows[a]
+            row[k:] = -law.damping[i] * rows[a]
+            new_C.append(row)
+            feed = np.zeros(m0 + n_rail)
+            feed[m0 + 4 * w + j] = law.stiffness[i]
+            feed[m0 + 4 * w + 2 + j] = law.damping[i]
+            new_D.append(feed)
+        out_names += force_outputs(wheel)
+        out_units += ["N", "N"]
+    B = np.hstack([B, np.column_stack(new_B)])
+    D = np.vstack([np.hstack([D, np.zeros((D.shape[0], n_rail))]), np.array(new_D)])
+    C = np.vstack([C, np.array(new_C)])
+    metadata = dict(reduced.metadata)
+    metadata["model_name"] = f"{metadata.get('model_name', 'wheelset')}_contact"
+    metadata["contact"] = {w: {"stiffness": list(law.stiffness), "damping": list(law.damping)}
+                           for w, law in laws.items()}
+    model = dataclasses.replace(
+        reduced, B=B, C=C, D=D,
+        input_names=reduced.input_names + tuple(in_names),
+        input_units=reduced.input_units + tuple(in_units),
+        output_names=reduced.output_names + tuple(out_names),
+        output_units=reduced.output_units + tuple(out_units),
+        stiffness=stiffness, bearing_damping=damping, stability_threshold=math.nan,
+        metadata=metadata)
+    A0, A1 = speed_affine(*model.second_order())
+    return dataclasses.replace(model, A0=A0, A1=A1)
+
+
+def laws_from_metadata(reduced: ReducedModel) -> dict:
+    """The contact laws a :func:`with_contact` model records (empty for none)."""
+    return {w: track.SpringDamper(tuple(v["stiffness"]), tuple(v["damping"]))
+            for w, v in (reduced.metadata.get("contact") or {}).items()}
+
+
+def laws_from_system(path, model: Model) -> dict:
+    """The contact laws of the system file ``path`` (its ``[contact]`` tables), for the
+    wheels of ``model``.
+
+    Raises
+    ------
+    SystemDescriptionError
+        For an invalid system file, one with the rolling contact, or one whose wheels are
+        not ``model``'s.
+    """
+    from .system.description import SystemDescriptionError, load_description
+
+    desc = load_description(path)
+    if desc.contact_model != "spring":
+        raise SystemDescriptionError(
+            f"{path}: contact_model {desc.contact_model!r}: the contact inside the FMU is "
+            "the linear spring and damper (contact_model 'spring')")
+    wheels = [d.name for d in model.disks if d.is_wheel]
+    if sorted(desc.contacts) != sorted(wheels):
+        raise SystemDescriptionError(
+            f"{path}: [contact]: its wheels {', '.join(desc.contacts)} are not those of "
+            f"{model.source} ({', '.join(wheels)})")
+    return contact_laws(desc.contacts)
+
+
+def summary(laws: dict) -> str:
+    """One line: every wheel's springs and dampers."""
+    return "; ".join(f"{w}: k_y {law.stiffness[1]:.3g} N/m, c_y {law.damping[1]:.3g} N s/m, "
+                     f"k_z {law.stiffness[2]:.3g} N/m, c_z {law.damping[2]:.3g} N s/m"
+                     for w, law in laws.items())
