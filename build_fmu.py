@@ -86,6 +86,9 @@ def parse(argv):
     if args.contact != "none" and args.supports != "free":
         parser.error(f"--contact {args.contact}: needs --supports free (the contact replaces "
                      "the ground the bearings stand on)")
+    if args.contact != "none" and args.backend != "native":
+        parser.error(f"--contact {args.contact}: only the native backend builds it (its "
+                     "rail positions ramp with their rates over a step)")
     if args.fmi != 2 and args.backend != "native":
         parser.error(f"--fmi {args.fmi}: only the native backend builds FMI {args.fmi}.0 "
                      f"FMUs (the {args.backend} backend builds FMI 2.0)")

@@ -157,14 +157,15 @@ def checked_table(reduced: ReducedModel, h: float, grid: int = TABLE_GRID,
     FmuBuildError
         When no degree up to the runtime's largest meets it.
     """
-    A0, A1, B = reduced.A0, reduced.A1, reduced.B
+    A0, A1, B, N = reduced.A0, reduced.A1, reduced.B, reduced.input_ramps()
     speeds = np.linspace(-reduced.speed_max, reduced.speed_max, grid)
     degree, worst = stepping.TABLE_DEGREE, float("nan")
     while degree <= stepping.TABLE_MAX_DEGREE:
-        table, _ = stepping.fit_table(A0, A1, B, h, reduced.speed_max, degree, tolerance)
+        table, _ = stepping.fit_table(A0, A1, B, h, reduced.speed_max, degree, tolerance,
+                                      ramps=N)
         if table is None:
             break
-        worst = table.error(A0, A1, B, speeds)
+        worst = table.error(A0, A1, B, speeds, ramps=N)
         if worst <= tolerance:
             return TableCheck(table=table, worst_error=worst, speeds=len(speeds))
         degree = table.degree + 2

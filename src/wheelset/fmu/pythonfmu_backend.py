@@ -140,6 +140,10 @@ def build_fmu(reduced: ReducedModel, target: str | Path, description: str = "",
     """
     from pythonfmu import FmuBuilder
 
+    if reduced.input_ramps() is not None:
+        raise FmuBuildError("the pythonfmu backend holds every input over a step; this "
+                            "model has inputs that ramp with their rates (a contact "
+                            "inside): build it with the native backend")
     name = reduced.metadata.get("model_name", "")
     module, _ = identifiers(name)
     step = default_step(reduced, options.samples_per_period)

@@ -184,6 +184,18 @@ class ReducedModel:
         lam = np.linalg.eigvals(self.A(speed))
         return lam[np.argsort(np.abs(lam), kind="stable")]
 
+    def input_ramps(self):
+        """``N`` (``m x m``) of the inputs that ramp over a co-simulation step (a rail
+        position with its rate: ``metadata["input_ramps"]``, pairs of input indices;
+        :func:`wheelset.reduction.stepping.zoh`), or None when every input is held."""
+        pairs = self.metadata.get("input_ramps") or ()
+        if not pairs:
+            return None
+        N = np.zeros((self.n_inputs, self.n_inputs))
+        for position, rate in pairs:
+            N[int(position), int(rate)] = 1.0
+        return N
+
     @property
     def rigid_coordinates(self) -> int:
         """Rigid-body modes carried as the first coordinates (free supports), else 0."""
@@ -249,6 +261,9 @@ class ReducedModel:
         big = np.zeros((n + m, n + m))
         big[:n, :n] = self.A(speed) * step
         big[:n, n:] = self.B * step
+        ramps = self.input_ramps()
+        if ramps is not None:  # inputs that move with their rates over the step
+            big[n:, n:] = ramps * step
         e = sla.expm(big)
         return e[:n, :n], e[:n, n:]
 

@@ -30,8 +30,14 @@ import scipy.linalg as sla
 STEP_RELATIVE_TOLERANCE = 1e-9
 
 
-def zoh(A: np.ndarray, B: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+def zoh(A: np.ndarray, B: np.ndarray, step: float,
+        ramps: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(Ad, Bd)`` of the exact zero-order-hold step over ``step`` [s].
+
+    ``ramps`` (``m x m``, :meth:`~.ReducedModel.input_ramps`), when given, makes some
+    inputs ramps over the step, ``u(t_k + s) = (I + s N) u_k``: an input paired with a
+    rate input (a rail position with its rate) moves with that rate instead of being
+    held.  The step is still exact: ``expm([[A, B], [0, N]] h)``.
 
     Parameters
     ----------
@@ -54,8 +60,11 @@ def zoh(A: np.ndarray, B: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarr
     augmented = np.zeros((n + m, n + m))
     augmented[:n, :n] = A * step
     augmented[:n, n:] = B * step
+    if ramps is not None:
+        augmented[n:, n:] = ramps * step
     e = sla.expm(augmented)
     return e[:n, :n], e[:n, n:]
+
 
 
 def same_step(h: float, other: float, rtol: float = STEP_RELATIVE_TOLERANCE) -> bool:
@@ -136,9 +145,10 @@ TABLE_SLOTS = 4
 
 
 def step_matrix(A0: np.ndarray, A1: np.ndarray, B: np.ndarray, speed: float,
-                h: float) -> np.ndarray:
-    """``Phi = [Ad | Bd]``, shape (n, n + m), of the exact step at ``speed`` [rad/s]."""
-    Ad, Bd = zoh(A0 + speed * A1, B, h)
+                h: float, ramps: np.ndarray | None = None) -> np.ndarray:
+    """``Phi = [Ad | Bd]``, shape (n, n + m), of the exact step at ``speed`` [rad/s]
+    (``ramps``: :func:`zoh`)."""
+    Ad, Bd = zoh(A0 + speed * A1, B, h, ramps)
     return np.hstack([Ad, Bd])
 
 
@@ -186,7 +196,8 @@ class SpeedTable:
         return self.coefficients.shape[0] - 1
 
     @classmethod
-    def fit(cls, A0, A1, B, h: float, speed_max: float, degree: int) -> "SpeedTable":
+    def fit(cls, A0, A1, B, h: float, speed_max: float, degree: int,
+            ramps: np.ndarray | None = None) -> "SpeedTable":
         """Interpolate the exact step matrices at the ``degree + 1`` Chebyshev points.
 
         Examples
@@ -202,7 +213,7 @@ class SpeedTable:
         n = B.shape[0]
         coefficients = np.zeros((points, n, n + B.shape[1]))
         for angle in angles:
-            phi = step_matrix(A0, A1, B, speed_max * math.cos(angle), h)
+            phi = step_matrix(A0, A1, B, speed_max * math.cos(angle), h, ramps)
             for k in range(points):
                 coefficients[k] += ((1.0 if k == 0 else 2.0) * math.cos(k * angle)
                                     / points) * phi
@@ -221,24 +232,24 @@ class SpeedTable:
         checks = self.degree + 2
         return self.speed_max * np.cos(np.pi * np.arange(checks) / (checks - 1))
 
-    def error(self, A0, A1, B, speeds=None) -> float:
+    def error(self, A0, A1, B, speeds=None, ramps: np.ndarray | None = None) -> float:
         """Worst :func:`table_error` over ``speeds`` (default :meth:`check_speeds`)."""
         speeds = self.check_speeds() if speeds is None else speeds
         n = B.shape[0]
-        return max(table_error(self.matrices(w), step_matrix(A0, A1, B, w, self.h), n)
+        return max(table_error(self.matrices(w), step_matrix(A0, A1, B, w, self.h, ramps), n)
                    for w in speeds)
 
 
 def fit_table(A0, A1, B, h: float, speed_max: float, degree: int = TABLE_DEGREE,
-              tolerance: float = TABLE_TOLERANCE,
-              max_degree: int = TABLE_MAX_DEGREE) -> tuple[SpeedTable | None, float]:
+              tolerance: float = TABLE_TOLERANCE, max_degree: int = TABLE_MAX_DEGREE,
+              ramps: np.ndarray | None = None) -> tuple[SpeedTable | None, float]:
     """The lowest-degree table from ``degree`` up (in steps of 2) that meets
     ``tolerance`` at its check speeds, and its error; ``(None, last error)`` when none
     up to ``max_degree`` does."""
     error = math.inf
     while degree <= max_degree:
-        table = SpeedTable.fit(A0, A1, B, h, speed_max, degree)
-        error = table.error(A0, A1, B)
+        table = SpeedTable.fit(A0, A1, B, h, speed_max, degree, ramps)
+        error = table.error(A0, A1, B, ramps=ramps)
         if error <= tolerance:
             return table, error
         degree += 2

@@ -6,9 +6,12 @@ FMU over ``[t_k, t_k + h]`` with the inputs it holds, then reads every output an
 each connected output to its input.  Every connection therefore delays its signal by
 one communication step.  With the FMUs' own steps exact:
 
-- wheelset (exact zero-order-hold step of its reduced model, no feedthrough)::
+- wheelset (exact zero-order-hold step of its reduced model)::
 
-      x_{k+1} = Ad x_k + Bd w_k,        y_{k+1} = C x_{k+1}
+      x_{k+1} = Ad x_k + Bd w_k,        y_{k+1} = C x_{k+1} + D w_k
+
+  (``D`` is zero but for the contact forces of a wheelset with its contact inside,
+  ``cut = "suspension"``; no output fed back depends on an input directly.)
 
 - contact and suspension (direct functions of their inputs and of the rail or the bogie
   frame at their current time): the force read after step ``k`` is the law applied to the
@@ -78,13 +81,25 @@ class Feedback:
 
 def feedback(wheelset: LinearSystem, loop: Loop) -> Feedback:
     """The feedback of ``loop`` around ``wheelset``, written out from the force laws of
-    :mod:`wheelset.vehicle.track` (a second path beside :func:`wheelset.vehicle.coupled.close_loop`)."""
+    :mod:`wheelset.vehicle.track` (a second path beside :func:`wheelset.vehicle.coupled.close_loop`).
+
+    Cut at the suspension (``loop.cut``), ``wheelset`` has its contact inside
+    (:mod:`wheelset.vehicle.embedded_contact`): the rail channels go to its rail inputs
+    as they are (rows of ``K_r`` with a one, no ``K_y``), and only the suspension
+    forces are fed back.
+    """
+    from .embedded_contact import rail_inputs
+
     m, p = len(wheelset.input_names), len(wheelset.output_names)
     Ky = np.zeros((m, p))
     Kr = np.zeros((m, len(excitation_channels(loop))))
     first_frame = 4 * len(loop.contacts)
     names, rows = [], []
     for j, (wheel, params) in enumerate(loop.contacts.items()):
+        if loop.cut == "suspension":
+            for i, name in enumerate(rail_inputs(wheel)):
+                Kr[wheelset.input_index(name), 4 * j + i] = 1.0
+            continue
         _, law = track.contact_rail(params)
         for i, axis in enumerate("yz"):
             row = wheelset.input_index(f"F_{wheel}_{axis}")
@@ -104,6 +119,9 @@ def feedback(wheelset: LinearSystem, loop: Loop) -> Feedback:
             Kr[row, first_frame + 6 * j + 3 + i] = law.damping[i]
             names.append(f"{bearing}.F_{axis}")
             rows.append(row)
+    if np.any(Ky @ wheelset.D):
+        raise ValueError("feedback: a fed-back output of the wheelset depends on its inputs "
+                         "directly (an algebraic loop)")
     return Feedback(Ky, Kr, tuple(names), tuple(rows))
 
 
@@ -238,6 +256,7 @@ def simulate(wheelset: LinearSystem, loop: Loop, h: float, steps: int,
     Ad, Bd = zoh(wheelset.A, wheelset.B, h)
     C = wheelset.C
     rail = excitation_samples(loop, h, steps)
+    D = wheelset.D  # the contact's forces inside a wheelset cut at the suspension
     x = np.zeros(Ad.shape[0])
     y = C @ x
     rows = list(fb.rows)
@@ -246,7 +265,7 @@ def simulate(wheelset: LinearSystem, loop: Loop, h: float, steps: int,
     outputs, forces = [], []
     for k in range(steps):
         x = Ad @ x + Bd @ w
-        y_new = C @ x
+        y_new = C @ x + D @ w  # read after the step, with the inputs held during it
         # the forces read after step k: from the outputs the components held during it,
         # or, passed in the dependencies' order, from the wheelset's new outputs
         w = fb.Ky @ (y_new if order == "sorted" else held) + fb.Kr @ rail[k + 1]

@@ -206,11 +206,25 @@ class Loop:
         Bearing name -> :class:`wheelset.vehicle.track.SuspensionParameters`.
     omega : float
         Spin speed [rad/s] (constant).
+    cut : str
+        Where a co-simulation cuts the loop (:data:`CUTS`): ``"contact"``, the contact
+        and suspension components outside the wheelset FMU; ``"suspension"``, the
+        contact inside it (:mod:`wheelset.vehicle.embedded_contact`), the rails its
+        inputs.  The physics, and so the monolithic loop, is the same.
     """
 
     contacts: dict
     suspensions: dict
     omega: float = 0.0
+    cut: str = "contact"
+
+    def __post_init__(self):
+        if self.cut not in CUTS:
+            raise ValueError(f"cut: expected one of {', '.join(CUTS)}, found {self.cut!r}")
+
+
+#: Where a co-simulation may cut the loop (:attr:`Loop.cut`).
+CUTS = ("contact", "suspension")
 
 
 @dataclass(frozen=True, eq=False)

@@ -36,6 +36,14 @@ a wheel acts besides the contact's, for a user's own creep forces):
 - outputs ``F_rail_{wheel}_y``, ``F_rail_{wheel}_z`` [N], the contact force on the
   wheel, a direct function of the rail inputs (feedthrough ``k_a``, ``c_a``).
 
+Over a co-simulation step the rail position is not held but moves with its rate,
+``r(t_k + s) = r_k + s r'_k`` (the reduced model's ``input_ramps``; the exact step
+integrates the ramp, :func:`wheelset.reduction.stepping.zoh`), and the FMU advances its
+rail position input to ``r_k + h r'_k`` after the step, so the contact force it gives at
+the step's end is the one on the ramp's end.  A rail held instead would hit the stiff
+contact spring with a step ``k r' h`` every step: the force of a rail held over 1e-4 s
+is 12 % wrong on the default rail, of the ramp 2 % (README, "Where to cut the loop").
+
 The rigid motions the contact does not hold (longitudinal translation and yaw: no
 longitudinal spring) stay free: the primary suspension holds them.
 """
@@ -161,6 +169,9 @@ def with_contact(reduced: ReducedModel, laws: dict) -> ReducedModel:
     C = np.vstack([C, np.array(new_C)])
     metadata = dict(reduced.metadata)
     metadata["model_name"] = f"{metadata.get('model_name', 'wheelset')}_contact"
+    first = len(reduced.input_names)
+    metadata["input_ramps"] = [[first + 4 * w + j, first + 4 * w + 2 + j]
+                               for w in range(len(laws)) for j in range(len(AXES))]
     metadata["contact"] = {w: {"stiffness": list(law.stiffness), "damping": list(law.damping)}
                            for w, law in laws.items()}
     model = dataclasses.replace(

@@ -545,6 +545,9 @@ def _binary_step_error(slave, vr, model: ReducedModel, speed: float, parameters:
     values = [float(speed), *u0, *parameters.values()]
     big = np.zeros((n + m, n + m))
     big[:n, :n], big[:n, n:] = model.A(speed) * h, model.B * h
+    ramps = model.input_ramps()
+    if ramps is not None:  # rail positions move with their rates over the step
+        big[n:, n:] = ramps * h
     e = sla.expm(big)
     expected = e[:n, :n] @ x0 + e[:n, n:] @ u0
     worst = 0.0

@@ -28,6 +28,9 @@ Status model_initialize(ModelInstance *instance) {
     instance->system.A0 = instance->A0;
     instance->system.A1 = instance->A1;
     instance->system.B = B;
+    instance->system.n_ramps = N_RAMPS;
+    instance->system.ramp_position = RAMP_POSITION;
+    instance->system.ramp_rate = RAMP_RATE;
     for (int i = 0; i < N_OUTPUTS; i++) {
         for (int j = 0; j < N_STATES; j++) instance->CT[j * N_OUTPUTS + i] = C[i * N_STATES + j];
         for (int j = 0; j < N_INPUTS; j++) instance->DT[j * N_OUTPUTS + i] = D[i * N_INPUTS + j];
@@ -528,11 +531,15 @@ Status model_do_step(ModelInstance *instance, double h) {
         speed_table_step(table, N_STATES, N_INPUTS, omega, z, x, &instance->work);
     else
         step_apply(phi, N_STATES, N_INPUTS, z, x, &instance->work);
+    /* a ramped input (a rail position) is at the ramp's end */
+    double u[N_INPUTS];
+    memcpy(u, v->u, sizeof u);
+    for (int k = 0; k < N_RAMPS; k++) u[RAMP_POSITION[k]] += h * u[RAMP_RATE[k]];
     /* the outputs now, not when the host gets them: a state or an output that is not
      * finite refuses the step */
     double y[N_OUTPUTS];
-    outputs(instance, x, v->u, y);
-    if (!all_finite(x, N_STATES) || !all_finite(y, N_OUTPUTS)) {
+    outputs(instance, x, u, y);
+    if (!all_finite(x, N_STATES) || !all_finite(u, N_INPUTS) || !all_finite(y, N_OUTPUTS)) {
         log_message(&instance->host, StatusError, "logStatusError",
                     "step refused, state unchanged: the step from t = %g s over h = %g s at "
                     "omega = %g rad/s gives a state or outputs that are not finite numbers: "
@@ -544,6 +551,7 @@ Status model_do_step(ModelInstance *instance, double h) {
     v->last_omega = omega;
     v->last_omega_valid = 1;
     memcpy(v->x, x, sizeof x);
+    memcpy(v->u, u, sizeof u);
     memcpy(instance->y, y, sizeof y);
     v->time += h;
     instance->outputs_valid = true;

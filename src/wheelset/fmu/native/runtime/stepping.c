@@ -36,6 +36,8 @@ int zoh(const SpeedAffine *system, double omega, double h, double *phi, StepWork
             big[i * na + j] = (system->A0[i * n + j] + omega * system->A1[i * n + j]) * h;
         for (int j = 0; j < m; j++) big[i * na + n + j] = system->B[i * m + j] * h;
     }
+    for (int k = 0; k < system->n_ramps; k++)
+        big[(n + system->ramp_position[k]) * na + n + system->ramp_rate[k]] = h;
     if (expm(na, big, work->exponential, work->expm) != 0) return -1;
     memcpy(phi, work->exponential, sizeof(double) * (size_t)n * (size_t)na);
     return 0;

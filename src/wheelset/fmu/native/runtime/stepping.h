@@ -27,10 +27,14 @@
 
 #include "expm.h"
 
-/* x' = (A0 + omega*A1) x + B u; row-major, A0 and A1 n x n, B n x m. */
+/* x' = (A0 + omega*A1) x + B u; row-major, A0 and A1 n x n, B n x m.  Over a step the
+ * inputs u[ramp_position[k]] move with the rates u[ramp_rate[k]] (k < n_ramps), the
+ * others are held: u(t + s) = (I + s N) u with N[position][rate] = 1. */
 typedef struct {
     int n, m;
     const double *A0, *A1, *B;
+    int n_ramps;
+    const int *ramp_position, *ramp_rate;
 } SpeedAffine;
 
 /* Scratch space of zoh() and of the table functions. */
