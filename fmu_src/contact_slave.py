@@ -9,7 +9,8 @@ Causality: inputs ``omega`` (spin speed of the wheelset, for the travel speed
 displacement ``d_y``, ``d_z`` and velocity ``v_y``, ``v_z`` (track frame, outputs of the
 wheelset); outputs the contact force **on the wheel** ``F_y``, ``F_z`` (inputs of the
 wheelset), a direct function of the inputs and of the rail at the current time, and the
-rail's own position ``r_y``, ``r_z``.  The state is the time and the travel distance,
+rail's own position ``r_y``, ``r_z`` and rate ``r_rate_y``, ``r_rate_z`` (the rail of a
+wheelset FMU with its contact inside, this FMU's springs then at zero).  The state is the time and the travel distance,
 advanced by each step with ``omega`` held.
 """
 
@@ -95,6 +96,10 @@ class WheelRailContact(Fmi2Slave):
             self.register_variable(Real(name, causality=Fmi2Causality.output,
                                         variability=Fmi2Variability.continuous,
                                         getter=lambda i=i: self._position[i]))
+        for i, name in enumerate(("r_rate_y", "r_rate_z")):
+            self.register_variable(Real(name, causality=Fmi2Causality.output,
+                                        variability=Fmi2Variability.continuous,
+                                        getter=lambda i=i: self._rate[i]))
         for name, start, text in PARAMETERS:
             setattr(self, name, start)
             self.register_variable(Real(name, causality=Fmi2Causality.parameter,

@@ -22,7 +22,7 @@ import dataclasses
 import time
 from pathlib import Path
 
-from ..vehicle import system
+from ..vehicle import coupled, system
 from ..commandline import (add_command, error, missing_extra, positive_float, progress_of,
                           stages_of)
 from ..progress import Stages
@@ -40,8 +40,10 @@ def add_system_command(subparsers) -> None:
     b.add_argument("description", nargs="?", default=default)
     b.add_argument("--backend", choices=system.BACKENDS, default="native",
                    help="wheelset FMU backend (default native, as build_fmu.py)")
-    b.add_argument("-o", "--output", help="the .ssp (default build/NAME.ssp; its FMUs in "
-                                          "build/NAME/)")
+    b.add_argument("-o", "--output", help="the .ssp (default build/NAME.ssp, "
+                                          "build/NAME_suspension.ssp cut at the "
+                                          "suspension; its FMUs in build/NAME/ beside)")
+    add_cut(b)
     r = add_command(sub, "run", run_run, help="build if needed, run, write CSV and plots")
     r.add_argument("description", nargs="?", default=default)
     r.add_argument("--master", choices=MASTERS, default="libcosim",
@@ -54,23 +56,67 @@ def add_system_command(subparsers) -> None:
     r.add_argument("--build-dir", default="build")
     r.add_argument("--backend", choices=system.BACKENDS, default="native",
                    help="wheelset FMU backend when the package is built (default native)")
+    add_cut(r)
     st = add_command(sub, "study", run_study, help="largest stable step and convergence "
                                                    "with the step against the monolithic loop")
     st.add_argument("description", nargs="?", default=default)
     st.add_argument("--steps", type=positive_float, nargs="+",
-                    default=[4e-5, 2e-5, 1e-5, 5e-6, 2.5e-6], help="steps [s]")
+                    help="steps [s] (default, cut at the contact: "
+                         + " ".join(f"{h:g}" for h in STUDY_STEPS["contact"])
+                         + "; at the suspension: "
+                         + " ".join(f"{h:g}" for h in STUDY_STEPS["suspension"]) + ")")
+    st.add_argument("--cut", choices=coupled.CUTS + ("both",), default="both",
+                    help="the cut or cuts studied (default both)")
     st.add_argument("--time", type=positive_float, default=0.02, help="simulated time [s]")
     st.add_argument("--build-dir", default="build")
 
 
+#: Default steps of ``wheelset system study`` by cut [s].
+STUDY_STEPS = {"contact": (4e-5, 2e-5, 1e-5, 5e-6, 2.5e-6),
+               "suspension": (4e-4, 2e-4, 1e-4, 5e-5, 2.5e-5)}
+
+
+def add_cut(parser) -> None:
+    parser.add_argument("--cut", choices=coupled.CUTS,
+                        help="where the co-simulation cuts the loop (default: the file's "
+                             "cut, else contact)")
+
+
+def described(args) -> system.SystemDescription:
+    """The description file of ``args``, its cut replaced by ``--cut`` when given."""
+    desc = system.load_description(args.description)
+    cut = getattr(args, "cut", None)
+    if cut in coupled.CUTS and cut != desc.cut:
+        if cut == "suspension" and desc.contact_model != "spring":
+            raise system.SystemDescriptionError(
+                f"{desc.source}: --cut suspension puts the contact inside the wheelset FMU, "
+                f"which has the spring contact only; contact_model is "
+                f"{desc.contact_model!r}")
+        desc = dataclasses.replace(desc, cut=cut)
+    return desc
+
+
+def package_name(desc: system.SystemDescription) -> str:
+    """``NAME`` cut at the contact, ``NAME_suspension`` cut at the suspension."""
+    return desc.name if desc.cut == "contact" else f"{desc.name}_{desc.cut}"
+
+
 def _package(desc: system.SystemDescription, target: Path, backend: str,
              stage: Stages) -> Path:
-    """Build the free wheelset FMU and the components in the package's folder, then the
-    package."""
+    """Build the free wheelset FMU (cut at the suspension: with the contact inside) and
+    the components in the package's folder, then the package."""
     folder = system.fmu_folder(target)
-    stage(f"building the free wheelset FMU ({backend} backend) in {folder}")
-    fmu = system.build_wheelset_fmu(desc.model, folder / f"{desc.model.name}_free.fmu",
-                                    backend, step=desc.step)
+    inside = desc.cut == "suspension"
+    if inside and backend != "native":
+        raise system.SystemDescriptionError(
+            f"{desc.source}: cut 'suspension': the wheelset FMU with its contact inside is "
+            f"built by the native backend only (its rail positions ramp over a step), not "
+            f"{backend}")
+    name = f"{desc.model.name}_free_contact" if inside else f"{desc.model.name}_free"
+    stage(f"building the free wheelset FMU{' with its contact inside' if inside else ''} "
+          f"({backend} backend) in {folder}")
+    fmu = system.build_wheelset_fmu(desc.model, folder / f"{name}.fmu", backend,
+                                    step=desc.step, contacts=desc.contacts if inside else None)
     stage("building the contact and suspension FMUs and the package")
     return system.build_ssp(desc, target, fmu, folder)
 
@@ -83,8 +129,8 @@ def _stale(target: Path, desc: system.SystemDescription) -> bool:
 
 
 def run_build(args) -> int:
-    desc = system.load_description(args.description)
-    target = Path(args.output or Path("build") / f"{desc.name}.ssp")
+    desc = described(args)
+    target = Path(args.output or Path("build") / f"{package_name(desc)}.ssp")
     print(_package(desc, target, args.backend, stages_of(args)))
     return 0
 
@@ -96,12 +142,12 @@ def run_run(args) -> int:
         refused = missing_extra(args.prog, "cosim", ["libcosimpy"])
         if refused is not None:
             return refused
-    desc = system.load_description(args.description)
+    desc = described(args)
     desc = dataclasses.replace(desc, step=args.step or desc.step,
                                stop_time=args.stop_time or desc.stop_time)
     stage = stages_of(args)
     build = Path(args.build_dir)
-    ssp = build / f"{desc.name}.ssp"
+    ssp = build / f"{package_name(desc)}.ssp"
     if _stale(ssp, desc):
         _package(desc, ssp, args.backend, stage)
     start = time.perf_counter()
@@ -111,7 +157,8 @@ def run_run(args) -> int:
         stage(f"running with fmpy ({round(desc.stop_time / desc.step)} steps)")
         history = system.run_fmpy(ssp, desc)
     wall = time.perf_counter() - start
-    csv = system.write_csv(history, build / f"{desc.name}_{args.master}.csv")
+    stem = package_name(desc)
+    csv = system.write_csv(history, build / f"{stem}_{args.master}.csv")
     print(f"{args.master}: {len(history.time)} steps of {desc.step:g} s in {wall:.1f} s "
           f"-> {csv}")
     reference = None
@@ -122,9 +169,10 @@ def run_run(args) -> int:
         stage("computing the monolithic reference")
         reference = system.monolithic_history(desc, history.time)
         print(f"monolithic reference -> "
-              f"{system.write_csv(reference, build / f'{desc.name}_reference.csv')}")
-    figure = time_histories(history, reference, build / f"{desc.name}_{args.master}.png",
-                            title=f"{desc.name}: omega = {desc.omega:g} rad/s, step "
+              f"{system.write_csv(reference, build / f'{stem}_reference.csv')}")
+    figure = time_histories(history, reference, build / f"{stem}_{args.master}.png",
+                            title=f"{desc.name}, cut at the {desc.cut}: omega = "
+                                  f"{desc.omega:g} rad/s, step "
                                   f"{desc.step:g} s ({args.master})",
                             motion=system.wheelset_motion(desc, history)
                             if desc.contact_model == "rolling" else None)
@@ -133,11 +181,12 @@ def run_run(args) -> int:
 
 
 def run_study(args) -> int:
-    """Stability boundary by bisection (at 0, the file's speed and speed.max) and the
-    difference co-simulation vs monolithic loop per step.  The co-simulation here is the
-    discrete-time system the master implies (:mod:`wheelset.vehicle.cosim`), equal to a libcosim
-    run to round-off (tests/test_closed_loop.py, plumbing): no FMU is run."""
-    from ..vehicle import coupled, coupling_study
+    """Per cut: the stability boundary by bisection (at 0, the file's speed and
+    speed.max) and the difference co-simulation vs monolithic loop per step.  The
+    co-simulation here is the discrete-time system the master implies
+    (:mod:`wheelset.vehicle.cosim`), equal to a libcosim run to round-off
+    (tests/test_closed_loop.py, plumbing): no FMU is run."""
+    from ..vehicle import coupling_study, embedded_contact
     from ..plots.closed_loop import convergence
 
     desc = system.load_description(args.description)
@@ -151,34 +200,42 @@ def run_study(args) -> int:
 
     stage = stages_of(args)
     stage("reducing the model (free supports)")
-    reduced = reduce_for_fmu(desc.model, ReductionOptions(supports="free"))
-    print(f"{desc.name}: largest stable communication step (bisection of the step "
-          "matrix's spectral radius)")
-    for omega in sorted({0.0, desc.omega, -desc.model.speed_max}, key=abs):
-        stage(f"bisection of the step at omega = {omega:g} rad/s")
-        study = coupling_study.stability_study(coupled.reduced_wheelset(reduced, omega),
-                                               dataclasses.replace(desc.loop, omega=omega))
-        point, axis = study.limiting
-        print(f"  omega = {omega:7.1f} rad/s: {study.bisection.step:.4g} s (unstable at "
-              f"{study.bisection.unstable_step:.4g} s), critical mode "
-              f"{study.critical_frequency:.1f} Hz; delay limit 2c/(3k) of the {axis} "
-              f"contact {study.predictions[(point, axis)]:.3g} s, its apparent mass "
-              f"{study.masses[(point, axis)]:.0f} kg")
-    stage("co-simulations and monolithic loops at " + ", ".join(f"{h:g}" for h in args.steps)
-          + " s")
-    found = coupling_study.step_convergence(coupled.reduced_wheelset(reduced, desc.omega),
-                                            desc, args.steps, args.time)
-    groups = coupling_study.COLUMN_GROUPS
-    print(f"\ndifference co-simulation vs monolithic finite-element loop, {args.time:g} s "
-          f"at omega = {desc.omega:g} rad/s (largest over time, relative to each "
-          "column's peak):")
-    print("| step [s] | " + " | ".join(groups) + " |")
-    print("|---:|" + "---:|" * len(groups))
-    for h, errors in zip(found.steps, found.errors):
-        print(f"| {h:g} | " + " | ".join(f"{errors[g]:.2e}" for g in groups) + " |")
-    print(f"observed order {found.order:.3f}")
-    worst = [max(errors.values()) for errors in found.errors]
-    figure = convergence(args.steps, worst, found.order,
-                         build / f"{desc.name}_convergence.png")
-    print(f"figure -> {figure}")
+    free = reduce_for_fmu(desc.model, ReductionOptions(supports="free"))
+    cuts = coupled.CUTS if args.cut == "both" else (args.cut,)
+    for cut in cuts:
+        reduced = (embedded_contact.with_contact(free, embedded_contact.contact_laws(
+            desc.contacts)) if cut == "suspension" else free)
+        d = dataclasses.replace(desc, cut=cut)
+        print(f"{desc.name}, cut at the {cut}: largest stable communication step "
+              "(bisection of the step matrix's spectral radius)")
+        for omega in sorted({0.0, desc.omega, -desc.model.speed_max}, key=abs):
+            stage(f"cut at the {cut}: bisection of the step at omega = {omega:g} rad/s")
+            study = coupling_study.stability_study(coupled.reduced_wheelset(reduced, omega),
+                                                   dataclasses.replace(d.loop, omega=omega))
+            point, axis = study.limiting
+            what = "contact" if cut == "contact" else "suspension"
+            print(f"  omega = {omega:7.1f} rad/s: {study.bisection.step:.4g} s (unstable at "
+                  f"{study.bisection.unstable_step:.4g} s), critical mode "
+                  f"{study.critical_frequency:.1f} Hz; smallest delay limit 2c/(3k): the "
+                  f"{axis} {what} at {point}, {study.delay_limits[(point, axis)]:.3g} s "
+                  f"(single mass of its apparent mass {study.masses[(point, axis)]:.0f} kg: "
+                  f"{study.predictions[(point, axis)]:.3g} s)")
+        steps = args.steps or STUDY_STEPS[cut]
+        stage(f"cut at the {cut}: co-simulations and monolithic loops at "
+              + ", ".join(f"{h:g}" for h in steps) + " s")
+        found = coupling_study.step_convergence(coupled.reduced_wheelset(reduced, desc.omega),
+                                                d, steps, args.time)
+        groups = coupling_study.COLUMN_GROUPS
+        print(f"\ndifference co-simulation (cut at the {cut}) vs monolithic finite-element "
+              f"loop, {args.time:g} s at omega = {desc.omega:g} rad/s (largest over time, "
+              "relative to each column's peak):")
+        print("| step [s] | " + " | ".join(groups) + " |")
+        print("|---:|" + "---:|" * len(groups))
+        for h, errors in zip(found.steps, found.errors):
+            print(f"| {h:g} | " + " | ".join(f"{errors[g]:.2e}" for g in groups) + " |")
+        print(f"observed order {found.order:.3f}")
+        worst = [max(errors.values()) for errors in found.errors]
+        figure = convergence(steps, worst, found.order,
+                             build / f"{package_name(d)}_convergence.png")
+        print(f"figure -> {figure}\n")
     return 0

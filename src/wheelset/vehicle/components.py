@@ -57,7 +57,8 @@ class Component:
 
 def _contact_units() -> dict:
     units = {"omega": "rad/s", "d_y": "m", "d_z": "m", "v_y": "m/s", "v_z": "m/s",
-             "F_y": "N", "F_z": "N", "r_y": "m", "r_z": "m", "rolling_radius": "m",
+             "F_y": "N", "F_z": "N", "r_y": "m", "r_z": "m", "r_rate_y": "m/s",
+             "r_rate_z": "m/s", "rolling_radius": "m",
              "lateral_stiffness": "N/m", "vertical_stiffness": "N/m",
              "lateral_damping": "N.s/m", "vertical_damping": "N.s/m",
              "spectrum_vertical": "m.rad", "spectrum_lateral": "m.rad",
@@ -100,7 +101,8 @@ def _suspension_units() -> dict:
 
 CONTACT = Component(
     slave="contact_slave.py", model_identifier="WheelRailContact", units=_contact_units(),
-    dependencies={"F_y": ["d_y", "v_y"], "F_z": ["d_z", "v_z"], "r_y": [], "r_z": []},
+    dependencies={"F_y": ["d_y", "v_y"], "F_z": ["d_z", "v_z"], "r_y": [], "r_z": [],
+                  "r_rate_y": ["omega"], "r_rate_z": ["omega"]},
     parameters=track.ContactParameters)
 ROLLING_CONTACT = Component(
     slave="rolling_contact_slave.py", model_identifier="RollingContact",

@@ -8,10 +8,12 @@ one communication step.  With the FMUs' own steps exact:
 
 - wheelset (exact zero-order-hold step of its reduced model)::
 
-      x_{k+1} = Ad x_k + Bd w_k,        y_{k+1} = C x_{k+1} + D w_k
+      x_{k+1} = Ad x_k + Bd w_k,        y_{k+1} = C x_{k+1} + D (I + h N) w_k
 
   (``D`` is zero but for the contact forces of a wheelset with its contact inside,
-  ``cut = "suspension"``; no output fed back depends on an input directly.)
+  ``cut = "suspension"``, whose rail positions ramp over the step with their rates,
+  ``N``, :mod:`wheelset.vehicle.embedded_contact`; no output fed back depends on an
+  input directly.)
 
 - contact and suspension (direct functions of their inputs and of the rail or the bogie
   frame at their current time): the force read after step ``k`` is the law applied to the
@@ -127,7 +129,7 @@ def feedback(wheelset: LinearSystem, loop: Loop) -> Feedback:
 
 def step_matrix(wheelset: LinearSystem, fb: Feedback, h: float) -> np.ndarray:
     """Companion matrix of ``[x_{k+1}, x_k] = S [x_k, x_{k-1}]`` at step ``h`` [s]."""
-    Ad, Bd = zoh(wheelset.A, wheelset.B, h)
+    Ad, Bd = zoh(wheelset.A, wheelset.B, h, wheelset.ramps)
     n = Ad.shape[0]
     return np.block([[Ad, Bd @ fb.Ky @ wheelset.C], [np.eye(n), np.zeros((n, n))]])
 
@@ -253,8 +255,10 @@ def simulate(wheelset: LinearSystem, loop: Loop, h: float, steps: int,
         raise ValueError(f"order: expected one of {', '.join(ORDER_CHOICES)}, "
                          f"found {order!r}")
     fb = feedback(wheelset, loop)
-    Ad, Bd = zoh(wheelset.A, wheelset.B, h)
+    Ad, Bd = zoh(wheelset.A, wheelset.B, h, wheelset.ramps)
     C = wheelset.C
+    # the inputs at a step's end: a ramped rail position has moved with its rate
+    at_end = np.eye(Bd.shape[1]) + (0.0 if wheelset.ramps is None else h * wheelset.ramps)
     rail = excitation_samples(loop, h, steps)
     D = wheelset.D  # the contact's forces inside a wheelset cut at the suspension
     x = np.zeros(Ad.shape[0])
@@ -265,7 +269,7 @@ def simulate(wheelset: LinearSystem, loop: Loop, h: float, steps: int,
     outputs, forces = [], []
     for k in range(steps):
         x = Ad @ x + Bd @ w
-        y_new = C @ x + D @ w  # read after the step, with the inputs held during it
+        y_new = C @ x + D @ (at_end @ w)  # read after the step
         # the forces read after step k: from the outputs the components held during it,
         # or, passed in the dependencies' order, from the wheelset's new outputs
         w = fb.Ky @ (y_new if order == "sorted" else held) + fb.Kr @ rail[k + 1]

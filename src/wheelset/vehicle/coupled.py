@@ -122,6 +122,10 @@ class LinearSystem:
     input_names, output_names : tuple of str
     speed : float
         Spin speed it holds for [rad/s].
+    ramps : ndarray or None
+        ``N`` of the inputs that ramp over a co-simulation step (a wheelset with its
+        contact inside: :meth:`wheelset.reduction.statespace.ReducedModel.input_ramps`);
+        None when a step holds every input.
     """
 
     A: np.ndarray = field(repr=False)
@@ -131,6 +135,7 @@ class LinearSystem:
     input_names: tuple
     output_names: tuple
     speed: float
+    ramps: np.ndarray | None = field(default=None, repr=False)
 
     def input_index(self, name: str) -> int:
         return _index(self.input_names, name, "input")
@@ -190,7 +195,7 @@ def reduced_wheelset(reduced, speed: float) -> LinearSystem:
     ``speed`` [rad/s] as a :class:`LinearSystem` with its own port names."""
     return LinearSystem(np.array(reduced.A(speed)), np.array(reduced.B), np.array(reduced.C),
                         np.array(reduced.D), tuple(reduced.input_names),
-                        tuple(reduced.output_names), float(speed))
+                        tuple(reduced.output_names), float(speed), reduced.input_ramps())
 
 
 @dataclass(frozen=True)

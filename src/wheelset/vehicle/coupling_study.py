@@ -228,7 +228,8 @@ def implied_history(wheelset: coupled.LinearSystem, desc, h: float | None = None
     """The discrete-time system a fixed-step master implies (:func:`wheelset.vehicle.cosim.simulate`,
     with its ``initial`` and ``order``) as a :class:`~.History` with a run's column
     names."""
-    from .system.description import contact_element, recorded_outputs, suspension_element
+    from .system.description import (RAIL_CONNECTORS, contact_element, rail_element,
+                                     recorded_outputs, suspension_element)
     from .system.run import History
 
     h = desc.step if h is None else h
@@ -236,15 +237,17 @@ def implied_history(wheelset: coupled.LinearSystem, desc, h: float | None = None
     trajectory = cosim.simulate(wheelset, desc.loop, h, steps, initial, order)
     fb = cosim.feedback(wheelset, desc.loop)
     elements = {contact_element(w): w for w in desc.contacts}
+    elements.update({rail_element(w): w for w in desc.contacts})
     elements.update({suspension_element(b): b for b in desc.suspensions})
+    rails = [rail for rail, _ in RAIL_CONNECTORS]
     names, columns = [], []
     for element, outputs in recorded_outputs(desc).items():
         for n in outputs:
             if element == "wheelset":
                 columns.append(trajectory.outputs[:, wheelset.output_index(n)])
-            elif n in ("r_y", "r_z"):
+            elif n in rails:
                 j = list(desc.contacts).index(elements[element])
-                columns.append(trajectory.rail[:, 4 * j + "yz".index(n[-1])])
+                columns.append(trajectory.rail[:, 4 * j + rails.index(n)])
             else:
                 columns.append(trajectory.forces[:, fb.force_names.index(
                     f"{elements[element]}.{n}")])
@@ -256,7 +259,8 @@ def implied_history(wheelset: coupled.LinearSystem, desc, h: float | None = None
 #: that each group compares.
 COLUMN_GROUPS = {
     "wheel displacements": lambda n: n.startswith("wheelset.d_") and "_wheel_" in n,
-    "contact forces": lambda n: n.startswith("contact_") and ".F_" in n,
+    "contact forces": lambda n: (n.startswith("contact_") and ".F_" in n)
+    or n.startswith("wheelset.F_rail_"),
     "journal forces": lambda n: n.startswith("suspension_") and ".F_" in n}
 
 
@@ -374,42 +378,76 @@ class StabilityStudy:
     masses : dict
         ``(point, axis)`` -> apparent mass [kg] of each contact direction.
     predictions : dict
-        ``(point, axis)`` -> the single-mass limit [s] with that mass and that contact
+        ``(point, axis)`` -> the single-mass limit [s] with that mass and that coupled
         spring and damper.
     critical_frequency : float
         Frequency of the mode that goes unstable at the boundary [Hz].
+    delay_limits : dict
+        ``(point, axis)`` -> :func:`delay_limit` of that spring and damper [s].
     """
 
     bisection: cosim.StableStep
     masses: dict
     predictions: dict
     critical_frequency: float
+    delay_limits: dict = dataclasses.field(default_factory=dict)
 
     @property
     def limiting(self) -> tuple:
-        """The contact direction with the smallest single-mass limit."""
-        return min(self.predictions, key=self.predictions.get)
+        """The coupled direction with the smallest delay limit ``2c/(3k)``
+        (:func:`delay_limit`, the mass-free first-order limit)."""
+        return min(self.delay_limits, key=self.delay_limits.get)
 
 
 def stability_study(wheelset: coupled.LinearSystem, loop: coupled.Loop,
-                    bracket: tuple = (1e-6, 1e-3), rtol: float = 1e-3) -> StabilityStudy:
+                    bracket: tuple | None = None, rtol: float = 1e-3) -> StabilityStudy:
     """Bisection of the loop's stability boundary, the single-mass limit of every
-    contact direction (with its apparent mass), and the mode that goes unstable."""
+    direction coupled by the master (with its apparent mass), and the mode that goes
+    unstable.
+
+    Cut at the contact, the master couples the contact springs (at the wheels' contact
+    points); cut at the suspension, the primary suspension's (at the journals), and
+    ``wheelset`` has its contact inside.  Default ``bracket``: ``(1e-6, 1e-3)`` s at the
+    contact, ``(1e-5, 1e-2)`` s at the suspension.
+    """
+    if bracket is None:
+        bracket = (1e-6, 1e-3) if loop.cut == "contact" else (1e-5, 1e-2)
     fb = cosim.feedback(wheelset, loop)
     found = cosim.largest_stable_step(wheelset, fb, *bracket, rtol=rtol)
-    masses, predictions = {}, {}
-    for wheel, params in loop.contacts.items():
-        _, law = track.contact_rail(params)
-        for i, axis in enumerate("yz"):
-            m = apparent_mass(wheelset, wheel, axis)
-            masses[(wheel, axis)] = m
-            predictions[(wheel, axis)] = single_mass_stable_step(
-                law.stiffness[i + 1], law.damping[i + 1], m)
+    masses, predictions, limits = {}, {}, {}
+    for point, axis, stiffness, damping in coupled_directions(loop):
+        if stiffness == 0.0:
+            continue  # nothing fed back in that direction
+        m = apparent_mass(wheelset, point, axis)
+        masses[(point, axis)] = m
+        predictions[(point, axis)] = single_mass_stable_step(stiffness, damping, m)
+        limits[(point, axis)] = delay_limit(stiffness, damping)
     z = np.linalg.eigvals(cosim.step_matrix(wheelset, fb, found.unstable_step))
     critical = np.log(z[np.argmax(np.abs(z))].astype(complex)) / found.unstable_step
-    return StabilityStudy(found, masses, predictions, abs(critical.imag) / (2 * math.pi))
+    return StabilityStudy(found, masses, predictions, abs(critical.imag) / (2 * math.pi),
+                          limits)
+
+
+def coupled_directions(loop: coupled.Loop) -> list[tuple[str, str, float, float]]:
+    """``(point, axis, k, c)`` of every spring and damper the master couples: the
+    contacts' lateral and vertical ones (cut at the contact) or the suspensions' three
+    (cut at the suspension)."""
+    if loop.cut == "contact":
+        out = []
+        for wheel, params in loop.contacts.items():
+            _, law = track.contact_rail(params)
+            out += [(wheel, axis, law.stiffness[i + 1], law.damping[i + 1])
+                    for i, axis in enumerate("yz")]
+        return out
+    out = []
+    for bearing, params in loop.suspensions.items():
+        law = track.suspension_law(params)
+        out += [(bearing, axis, law.stiffness[i], law.damping[i])
+                for i, axis in enumerate("xyz")]
+    return out
 
 
 __all__ = ["COLUMN_GROUPS", "Convergence", "PoleCheck", "PoleMatch", "StabilityStudy",
            "StudyOptions", "apparent_mass", "difference", "step_convergence", "identify_poles", "monolithic_poles", "observed_order",
-           "pulse_test", "delay_limit", "single_mass_stable_step", "stability_study"]
+           "pulse_test", "delay_limit", "single_mass_stable_step", "stability_study",
+           "coupled_directions"]

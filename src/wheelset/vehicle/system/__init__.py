@@ -7,11 +7,11 @@ fmpy, and the time histories), :mod:`.monolithic` (the finite-element reference 
 same times).  Everything public is importable from ``wheelset.vehicle.system``.
 """
 
-from .description import (CONTACT_MODELS, INTEGER_KEYS, WHEELSET, RollingGeometry,
-                          SystemDescription, SystemDescriptionError, connections,
-                          contact_element, load_description, parameter_bindings,
-                          parse_description, recorded_outputs, rolling_geometry,
-                          suspension_element)
+from .description import (CONTACT_MODELS, INTEGER_KEYS, RAIL_CONNECTORS, WHEELSET,
+                          RollingGeometry, SystemDescription, SystemDescriptionError,
+                          connections, contact_element, elements, load_description,
+                          parameter_bindings, parse_description, rail_element,
+                          recorded_outputs, rolling_geometry, suspension_element)
 from .monolithic import hunting_reference, monolithic_history
 from .run import (LATERAL, NANOSECONDS, YAW, History, extracted, run_fmpy, run_libcosim,
                   wheelset_motion, write_csv)
@@ -19,10 +19,10 @@ from .ssp import (BACKENDS, NS, SSD, build_ssp, build_wheelset_fmu, fmu_folder,
                   reduced_model_of, ssd_xml)
 
 __all__ = ["BACKENDS", "CONTACT_MODELS", "History", "INTEGER_KEYS", "LATERAL",
-           "NANOSECONDS", "NS", "RollingGeometry", "SSD", "SystemDescription",
+           "NANOSECONDS", "NS", "RAIL_CONNECTORS", "RollingGeometry", "SSD", "SystemDescription",
            "SystemDescriptionError", "WHEELSET", "YAW", "build_ssp", "build_wheelset_fmu",
-           "connections", "contact_element", "extracted", "fmu_folder", "hunting_reference",
+           "connections", "contact_element", "elements", "extracted", "fmu_folder", "hunting_reference",
            "load_description",
            "monolithic_history", "parameter_bindings", "parse_description",
-           "recorded_outputs", "reduced_model_of", "rolling_geometry", "run_fmpy",
+           "rail_element", "recorded_outputs", "reduced_model_of", "rolling_geometry", "run_fmpy",
            "run_libcosim", "ssd_xml", "suspension_element", "wheelset_motion", "write_csv"]

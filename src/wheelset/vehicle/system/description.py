@@ -26,6 +26,13 @@ Causality (who computes what):
 - ``suspension_{bearing}``: in ``d_, v_`` of its journal; out ``F_{x,y,z}``, the force
   **on the axle from the axle box**.
 
+With ``cut = "suspension"`` (spring contacts only) the contacts are inside the wheelset
+FMU (``build_fmu.py --supports free --contact linear``,
+:mod:`wheelset.vehicle.embedded_contact`), which takes each wheel's rail
+``r_{wheel}_{y,z}``, ``r_rate_{wheel}_{y,z}`` and gives the contact forces
+``F_rail_{wheel}_{y,z}``; the rail comes from ``rail_{wheel}``, the contact component
+with its springs and dampers at zero (:data:`RAIL_ONLY_ZEROS`): out ``r_y, r_z,
+r_rate_y, r_rate_z``.  Only the suspension is then coupled by the master.
 """
 
 from __future__ import annotations
@@ -45,7 +52,7 @@ from .. import coupled, track
 WHEELSET = "wheelset"
 
 _TOP_KEYS = {"name", "model", "omega", "step", "stop_time", "contact_model", "contact",
-             "suspension"}
+             "suspension", "cut"}
 _CONTACT_KEYS = {f.name for f in dataclasses.fields(track.ContactParameters)} - {
     "rolling_radius"}
 #: The rolling contact's geometry, set from the model file.
@@ -95,6 +102,10 @@ class SystemDescription:
     contact_model : str
         ``"spring"``: spring and damper on an irregular rail; ``"rolling"``: linear
         creep forces.
+    cut : str
+        Where the co-simulation cuts the loop (:data:`wheelset.vehicle.coupled.CUTS`):
+        ``"contact"`` (contact components outside the wheelset FMU) or ``"suspension"``
+        (the spring contact inside it, the rail components feeding it).
     """
 
     name: str
@@ -106,6 +117,7 @@ class SystemDescription:
     contacts: dict
     suspensions: dict
     contact_model: str = "spring"
+    cut: str = "contact"
 
     @property
     def loop(self) -> coupled.Loop:
@@ -115,7 +127,7 @@ class SystemDescription:
             raise ValueError(f"{self.source}: contact_model {self.contact_model!r}: the "
                              "monolithic loop has spring contacts only; see "
                              "wheelset.vehicle.hunting")
-        return coupled.Loop(dict(self.contacts), dict(self.suspensions), self.omega)
+        return coupled.Loop(dict(self.contacts), dict(self.suspensions), self.omega, self.cut)
 
 
 def load_description(path: str | Path) -> SystemDescription:
@@ -170,6 +182,13 @@ def parse_description(data: dict, *, source: str = "<memory>",
         problems.append(f"contact_model: expected one of {', '.join(CONTACT_MODELS)}, "
                         f"found {contact_model!r}")
         contact_model = "spring"
+    cut = data.get("cut", "contact")
+    if cut not in coupled.CUTS:
+        problems.append(f"cut: expected one of {', '.join(coupled.CUTS)}, found {cut!r}")
+        cut = "contact"
+    elif cut == "suspension" and contact_model != "spring":
+        problems.append(f"cut: 'suspension' puts the contact inside the wheelset FMU, which "
+                        f"has the spring contact only; contact_model is {contact_model!r}")
     geometry = {}
     if contact_model == "rolling" and model is not None:
         if len(wheels) != 2 or len(bearings) != 2:
@@ -202,7 +221,8 @@ def parse_description(data: dict, *, source: str = "<memory>",
                          for b, values in suspensions.items()}
     return SystemDescription(name=name, source=source, model=model, omega=omega, step=step,
                              stop_time=stop, contacts=contact_params,
-                             suspensions=suspension_params, contact_model=contact_model)
+                             suspensions=suspension_params, contact_model=contact_model,
+                             cut=cut)
 
 
 @dataclass(frozen=True)
@@ -325,6 +345,25 @@ def suspension_element(bearing: str) -> str:
     return f"suspension_{bearing}"
 
 
+def rail_element(wheel: str) -> str:
+    return f"rail_{wheel}"
+
+
+#: The rail outputs of a contact component, and the rail inputs of a wheelset with its
+#: contact inside that they feed (``{wheel}`` filled in), in the order of
+#: :data:`wheelset.vehicle.coupled.RAIL_CHANNELS`.
+RAIL_CONNECTORS = (("r_y", "r_{wheel}_y"), ("r_z", "r_{wheel}_z"),
+                   ("r_rate_y", "r_rate_{wheel}_y"), ("r_rate_z", "r_rate_{wheel}_z"))
+
+
+def elements(desc: SystemDescription) -> list[str]:
+    """The system's elements: the wheelset, a contact (cut at the contact) or a rail
+    (cut at the suspension) per wheel, a suspension per journal."""
+    per_wheel = rail_element if desc.cut == "suspension" else contact_element
+    return ([WHEELSET] + [per_wheel(w) for w in desc.contacts]
+            + [suspension_element(b) for b in desc.suspensions])
+
+
 def connections(desc: SystemDescription) -> list[tuple[str, str, str, str]]:
     """Every connection ``(start element, start connector, end element, end connector)``,
     output to input."""
@@ -339,7 +378,11 @@ def connections(desc: SystemDescription) -> list[tuple[str, str, str, str]]:
             out += [(c, f"F_{axis}", WHEELSET, f"F_{wheel}_{axis}") for axis in TRACK_AXES]
             out += [(c, f"M_{axis}", WHEELSET, f"M_{wheel}_{axis}") for axis in "xz"]
             out += [(c, "T", WHEELSET, f"T_{wheel}")]
-    for wheel in desc.contacts if desc.contact_model == "spring" else ():
+    for wheel in desc.contacts if desc.cut == "suspension" else ():
+        out += [(rail_element(wheel), rail, WHEELSET, port.format(wheel=wheel))
+                for rail, port in RAIL_CONNECTORS]
+    for wheel in desc.contacts if desc.contact_model == "spring" and desc.cut == "contact" \
+            else ():
         c = contact_element(wheel)
         for axis in "yz":
             out += [(WHEELSET, f"d_{wheel}_{axis}", c, f"d_{axis}"),
@@ -354,11 +397,22 @@ def connections(desc: SystemDescription) -> list[tuple[str, str, str, str]]:
     return out
 
 
+#: A contact component's springs and dampers, set to zero where it serves as the rail of
+#: a loop cut at the suspension (the contact is inside the wheelset FMU there).
+RAIL_ONLY_ZEROS = ("lateral_stiffness", "lateral_damping", "vertical_stiffness",
+                   "vertical_damping")
+
+
 def parameter_bindings(desc: SystemDescription) -> dict[str, dict[str, float | int]]:
     """Element -> {variable: value} set before initialization."""
     bindings = {WHEELSET: {"omega": desc.omega}}
     for wheel, params in desc.contacts.items():
-        bindings[contact_element(wheel)] = {"omega": desc.omega, **dataclasses.asdict(params)}
+        values = {"omega": desc.omega, **dataclasses.asdict(params)}
+        if desc.cut == "suspension":  # the contact component as the rail alone
+            values.update({key: 0.0 for key in RAIL_ONLY_ZEROS})
+            bindings[rail_element(wheel)] = values
+        else:
+            bindings[contact_element(wheel)] = values
     for bearing, params in desc.suspensions.items():
         bindings[suspension_element(bearing)] = dataclasses.asdict(params)
     return bindings
@@ -372,5 +426,9 @@ def recorded_outputs(desc: SystemDescription) -> dict[str, list[str]]:
         if connector not in out[start]:
             out[start].append(connector)
     for wheel in desc.contacts if desc.contact_model == "spring" else ():
-        out[contact_element(wheel)] += ["r_y", "r_z"]
+        if desc.cut == "suspension":  # the contact inside: its forces and motion
+            out[WHEELSET] += [f"F_rail_{wheel}_{axis}" for axis in "yz"]
+            out[WHEELSET] += [f"{kind}_{wheel}_{axis}" for kind in "dv" for axis in "yz"]
+        else:
+            out[contact_element(wheel)] += ["r_y", "r_z"]
     return out

@@ -15,7 +15,8 @@ from .run import History
 
 def monolithic_history(desc: SystemDescription, times: np.ndarray) -> History:
     """The monolithic finite-element reference at ``times`` with the same column names
-    as a run (:func:`~.recorded_outputs`)."""
+    as a run (:func:`~.recorded_outputs`), for either cut (the physics is the same; the
+    rails, the excitation, are left out)."""
     closed = coupled.close_loop(coupled.free_wheelset(desc.model, desc.omega), desc.loop)
     grid = np.concatenate([[0.0], np.asarray(times, float)])
     y = coupled.response(closed, grid)[1:]
@@ -23,9 +24,12 @@ def monolithic_history(desc: SystemDescription, times: np.ndarray) -> History:
     columns, out_names = [], []
     for element, outputs in recorded_outputs(desc).items():
         for n in outputs:
-            if element == WHEELSET:
+            if element == WHEELSET and n.startswith("F_rail_"):  # the contact inside
+                wheel, axis = n[len("F_rail_"):].rsplit("_", 1)
+                key = f"{wheel}.F_{axis}"
+            elif element == WHEELSET:
                 key = n
-            elif n in ("r_y", "r_z"):
+            elif n.startswith("r_"):  # the rail, the loop's excitation
                 continue
             else:
                 wheel_or_bearing = element.split("_", 1)[1]

@@ -23,8 +23,8 @@ from ...fe.model import Model
 from ...fileio import atomic_path
 from ...fmu import BACKENDS as fmu_backends
 from .description import (CONTACT_MODELS, INTEGER_KEYS, WHEELSET, SystemDescription,
-                          connections, contact_element, parameter_bindings,
-                          recorded_outputs, suspension_element)
+                          connections, contact_element, elements, parameter_bindings,
+                          rail_element, recorded_outputs, suspension_element)
 
 SSD = "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -41,6 +41,7 @@ def connector_units(desc: SystemDescription) -> dict[str, dict[str, str]]:
     ``omega``, each component's :attr:`~wheelset.vehicle.components.Component.units`."""
     from ...fe.assembly import build_mesh
     from ...fe.ports import build_ports
+    from .. import embedded_contact
     from ..components import COMPONENTS
 
     ports = build_ports(desc.model, build_mesh(desc.model), "free")
@@ -49,7 +50,14 @@ def connector_units(desc: SystemDescription) -> dict[str, dict[str, str]]:
                 **dict(zip(ports.output_names, ports.output_units))}
     contact = COMPONENTS[CONTACT_MODELS[desc.contact_model][0]].units
     units = {WHEELSET: wheelset}
-    units.update({contact_element(w): contact for w in desc.contacts})
+    if desc.cut == "suspension":  # the contact inside: its rail inputs, force outputs
+        for wheel in desc.contacts:
+            wheelset.update({name: unit for name, unit in zip(
+                embedded_contact.rail_inputs(wheel), ("m", "m", "m/s", "m/s"))})
+            wheelset.update({name: "N" for name in embedded_contact.force_outputs(wheel)})
+            units[rail_element(wheel)] = contact
+    else:
+        units.update({contact_element(w): contact for w in desc.contacts})
     units.update({suspension_element(b): COMPONENTS["suspension"].units
                   for b in desc.suspensions})
     return units
@@ -77,7 +85,7 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
 
     root = ET.Element(q("ssd", "SystemStructureDescription"), version="1.0", name=desc.name)
     system = ET.SubElement(root, q("ssd", "System"), name=desc.name)
-    elements = ET.SubElement(system, q("ssd", "Elements"))
+    element_list = ET.SubElement(system, q("ssd", "Elements"))
     links = connections(desc)
     connectors: dict[str, dict[str, str]] = {}
     for start, sc, end, ec in links:
@@ -89,9 +97,8 @@ def ssd_xml(desc: SystemDescription, sources: dict[str, str]) -> bytes:
     bindings = parameter_bindings(desc)
     units = connector_units(desc)
     used = set()
-    for element in [WHEELSET] + [contact_element(w) for w in desc.contacts] + \
-            [suspension_element(b) for b in desc.suspensions]:
-        comp = ET.SubElement(elements, q("ssd", "Component"), name=element,
+    for element in elements(desc):
+        comp = ET.SubElement(element_list, q("ssd", "Component"), name=element,
                              source=sources[element], type="application/x-fmu-sharedlibrary")
         conns = ET.SubElement(comp, q("ssd", "Connectors"))
         for name, kind in connectors.get(element, {}).items():
@@ -177,7 +184,8 @@ def build_ssp(desc: SystemDescription, target: str | Path, wheelset_fmu: str | P
         build_component(contact_kind if kind == "contact" else kind, path, step=desc.step)
     wheelset_fmu = Path(wheelset_fmu)
     sources = {WHEELSET: f"resources/{wheelset_fmu.name}"}
-    sources.update({contact_element(w): f"resources/{fmus['contact'].name}"
+    per_wheel = rail_element if desc.cut == "suspension" else contact_element
+    sources.update({per_wheel(w): f"resources/{fmus['contact'].name}"
                     for w in desc.contacts})
     sources.update({suspension_element(b): f"resources/{fmus['suspension'].name}"
                     for b in desc.suspensions})
@@ -195,8 +203,11 @@ BACKENDS = fmu_backends
 
 def build_wheelset_fmu(model: Model, target: str | Path, backend: str = "native",
                        platforms: tuple[str, ...] | None = None,
-                       step: float | None = None) -> Path:
-    """The free wheelset FMU of ``model`` (``--supports free``) at ``target``.
+                       step: float | None = None, contacts: dict | None = None) -> Path:
+    """The free wheelset FMU of ``model`` (``--supports free``) at ``target``; with
+    ``contacts`` (wheel -> :class:`~wheelset.vehicle.track.ContactParameters`), standing
+    on them (``--contact linear``, :mod:`wheelset.vehicle.embedded_contact`; native
+    backend only).
 
     Parameters
     ----------
@@ -218,6 +229,11 @@ def build_wheelset_fmu(model: Model, target: str | Path, backend: str = "native"
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {', '.join(BACKENDS)}, found {backend!r}")
     reduced = reduce_for_fmu(model, ReductionOptions(supports="free"))
+    if contacts:
+        from .. import embedded_contact
+
+        reduced = embedded_contact.with_contact(reduced,
+                                                embedded_contact.contact_laws(contacts))
     options = FmuOptions()
     if step is not None:
         samples = options.samples_per_period * default_step(reduced) / step
