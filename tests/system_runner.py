@@ -4,7 +4,8 @@ file, the runner writes the result arrays and ends with ``os._exit``.
 Jobs: ``component`` (one component FMU alone in ``fmpy.simulate_fmu`` with constant
 inputs), ``libcosim`` and ``fmpy`` (the SSP package by each master), ``ecos`` (the
 package or one FMU in ecos's engine).  A run's system is
-the description file with the job's overrides: ``omega``, ``step``, ``stop_time`` and,
+the description file with the job's overrides: ``omega``, ``step``, ``stop_time``,
+``cut`` and,
 with ``"pulse": true``, the pulse test of :mod:`wheelset.vehicle.coupling_study`.
 """
 
@@ -20,8 +21,8 @@ def description(job):
     from wheelset.vehicle import coupling_study, system
 
     desc = system.load_description(job["description"])
-    desc = dataclasses.replace(desc, **{k: job[k] for k in ("omega", "step", "stop_time")
-                                        if k in job})
+    overrides = ("omega", "step", "stop_time", "cut")
+    desc = dataclasses.replace(desc, **{k: job[k] for k in overrides if k in job})
     if job.get("pulse"):
         stop = desc.stop_time
         desc = dataclasses.replace(coupling_study.pulse_test(desc), stop_time=stop)

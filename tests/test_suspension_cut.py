@@ -1,0 +1,297 @@
+"""The loop cut at the primary suspension: the wheelset FMU with its contact inside
+(``build_fmu.py --supports free --contact linear``) against the monolithic model with
+the same contact, and the package cut there run by libcosim and by fmpy against the
+discrete-time system the master implies; its stability limit and the limit's scaling
+with the suspension's c/k.
+
+FMU runs of the package (pythonfmu components) happen in tests/system_runner.py's own
+process; the native wheelset FMU alone runs here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmu_helpers import SYSTEM_RUNNER, run_scenario
+
+from wheelset.vehicle import coupled, coupling_study, embedded_contact, system, track
+from wheelset.vehicle.system import History
+
+ROOT = Path(__file__).resolve().parents[1]
+DESCRIPTION = ROOT / "systems" / "closed_loop.toml"
+#: Communication step of the package's runs [s]: ten times the contact cut's 1e-5 s.
+STEP = 1e-4
+#: Speeds of the eigenvalue checks [rad/s]: standstill, the loop's, the top (reverse).
+SPEEDS = (0.0, -350.0, 700.0)
+
+
+@pytest.fixture(scope="module")
+def desc():
+    return dataclasses.replace(system.load_description(DESCRIPTION), cut="suspension")
+
+
+@pytest.fixture(scope="module")
+def free(desc):
+    from wheelset.fmu import reduce_for_fmu
+    from wheelset.reduction import ReductionOptions
+
+    return reduce_for_fmu(desc.model, ReductionOptions(supports="free"))
+
+
+@pytest.fixture(scope="module")
+def inside(desc, free):
+    """The reduced model the FMU with its contact inside steps."""
+    return embedded_contact.with_contact(free, embedded_contact.contact_laws(desc.contacts))
+
+
+@pytest.fixture(scope="module")
+def cut_package(desc, tmp_path_factory):
+    """The package cut at the suspension, as ``wheelset system build --cut suspension``
+    builds it (the wheelset FMU compiled for Linux only, at the runs' step)."""
+    folder = tmp_path_factory.mktemp("suspension_cut")
+    d = dataclasses.replace(desc, step=STEP)
+    fmu = system.build_wheelset_fmu(d.model, folder / "ru1sh_free_contact.fmu", "native",
+                                    platforms=("linux64",), step=STEP, contacts=d.contacts)
+    ssp = system.build_ssp(d, folder / "closed_loop_suspension.ssp", fmu, folder)
+    return dict(fmu=fmu, ssp=ssp, dir=folder)
+
+
+def contact_only_loop(desc, omega, **pulses) -> coupled.ClosedLoop:
+    """The full finite-element free wheelset on the description's contacts alone (no
+    suspension): the monolithic model of the FMU with its contact inside."""
+    contacts = {w: dataclasses.replace(p, spectrum_vertical=0.0, spectrum_lateral=0.0,
+                                       **pulses) for w, p in desc.contacts.items()}
+    return coupled.close_loop(coupled.free_wheelset(desc.model, omega),
+                              coupled.Loop(contacts, {}, omega))
+
+
+# ------------------------------------------------------------------ the model
+
+@pytest.mark.parametrize("omega", SPEEDS)
+def test_contact_inside_equals_the_reduced_free_wheelset_closed_on_it(free, inside, desc,
+                                                                      omega):
+    """Issue check: the model with the contact in its second-order matrices has the
+    eigenvalues of the reduced free wheelset closed by the contact law as a feedback
+    (A + B K_y C, :func:`wheelset.vehicle.coupled.close_loop`): two algebraic paths to
+    one system.  Every eigenvalue to 1e-9 of the largest |lambda| (two eigensolutions of
+    110 x 110 matrices whose largest eigenvalues reach 1e7 1/s: round-off 1e-12)."""
+    closed = coupled.close_loop(coupled.reduced_wheelset(free, omega),
+                                coupled.Loop(dict(desc.contacts), {}, omega))
+    a = np.sort_complex(inside.eigenvalues(omega))
+    b = np.sort_complex(closed.eigenvalues())
+    scale = np.abs(b).max()
+    print(f"\nomega = {omega}: largest difference {np.abs(a - b).max() / scale:.1e}")
+    assert np.abs(a - b).max() < 1e-9 * scale
+
+
+@pytest.mark.parametrize("omega", SPEEDS)
+def test_contact_inside_matches_the_full_wheelset_on_the_contact(inside, desc, omega):
+    """Issue check: the elastic eigenvalues below 250 Hz (half the reduction band) of the
+    reduced model with its contact inside equal those of the full finite-element free
+    wheelset on the same contacts to 1e-6 relative (truncation error of the band's
+    modes; measured about 1e-9), one for one, and the rigid motions the contact leaves
+    free (longitudinal and yaw) are the zeros left out."""
+    from wheelset.fe.eigen import match_eigenvalues
+
+    full = contact_only_loop(desc, omega).eigenvalues()
+    full = full[(np.abs(full) > 1.0) & (np.abs(full) < 2 * math.pi * 250.0) & (full.imag >= 0)]
+    reduced = inside.elastic_eigenvalues(omega)
+    assert len(reduced) == inside.n_states - 4  # two free rigid motions, two zeros each
+    match = match_eigenvalues(full, reduced)
+    assert np.all(match >= 0)
+    errors = np.abs(reduced[match] - full) / np.abs(full)
+    print(f"\nomega = {omega}: {len(full)} modes below 250 Hz, worst {errors.max():.1e}")
+    assert len(full) >= 6  # 6 to 8 modes by speed
+    assert errors.max() < 1e-6
+
+
+def test_contact_inside_fmu_pulse_response(cut_package, inside, desc):
+    """Issue check: the native FMU alone in fmpy, its rails a Hann pulse under each wheel
+    (positions and rates as inputs, distinct per wheel and axis), at the loop's speed.
+
+    - Its contact forces and contact-point motion equal, to 1e-9 of each output's peak,
+      the exact steps written out here (``expm`` of ``[[A, B], [0, N]] h``, the rail
+      positions ramping with their rates; the FMU steps its speed table, 1e-12 a step,
+      3000 steps).
+    - They equal the full finite-element wheelset's on the same contacts (the exact
+      response to the smooth pulse) to 6e-3 of each output's peak: the reduction's
+      truncation is 1e-9 here (test above), the rest is the rail's rate held over each
+      1e-5 s step in the contact damper, ``c r'' h``, first order (measured 4.5e-3 at
+      1e-5 s, 1.1e-3 at 2.5e-6 s)."""
+    import scipy.linalg as sla
+    from fmpy import simulate_fmu
+
+    omega, h, T, stop = desc.omega, 1e-5, 4e-3, 0.03
+    heights = {"left_wheel": (1e-4, -6e-5), "right_wheel": (-7e-5, 5e-5)}  # (z, y) [m]
+    times = np.arange(int(round(stop / h)) + 1) * h
+    signal = np.zeros(len(times), dtype=[("time", float), ("omega", float)]
+                      + [(n, float) for w in desc.contacts
+                         for n in embedded_contact.rail_inputs(w)])
+    signal["time"], signal["omega"] = times, omega
+    w = 2 * math.pi / T
+    on = times < T
+    for wheel, (hz, hy) in heights.items():
+        for axis, height in (("y", hy), ("z", hz)):
+            signal[f"r_{wheel}_{axis}"] = np.where(on, height * np.sin(w * times / 2) ** 2, 0)
+            signal[f"r_rate_{wheel}_{axis}"] = np.where(on, height * w / 2 * np.sin(w * times),
+                                                         0)
+    names = [n for wheel in desc.contacts
+             for n in (*embedded_contact.force_outputs(wheel),
+                       *(f"{k}_{wheel}_{a}" for k in "dv" for a in "yz"))]
+    result = simulate_fmu(str(cut_package["fmu"]), stop_time=stop, step_size=h,
+                          output_interval=h, input=signal, output=names)
+    assert np.allclose(result["time"], times, rtol=0, atol=1e-12)
+    # the exact ramp steps
+    n, m = inside.n_states, inside.n_inputs
+    big = np.zeros((n + m, n + m))
+    big[:n, :n], big[:n, n:] = inside.A(omega) * h, inside.B * h
+    for wheel in desc.contacts:
+        for axis in "yz":
+            big[n + inside.input_index(f"r_{wheel}_{axis}"),
+                n + inside.input_index(f"r_rate_{wheel}_{axis}")] = h
+    E = sla.expm(big)
+    x, u = np.zeros(n), np.zeros(m)
+    steps = [inside.C @ x]
+    for k in range(len(times) - 1):
+        u[:] = 0.0
+        for name in signal.dtype.names[2:]:
+            u[inside.input_index(name)] = signal[name][k]
+        x = E[:n, :n] @ x + E[:n, n:] @ u
+        steps.append(inside.C @ x + inside.D @ (E[n:, n:] @ u))
+    steps = np.array(steps)
+    pulses = {w: dict(pulse_vertical=hz, pulse_lateral=hy, pulse_duration=T)
+              for w, (hz, hy) in heights.items()}
+    closed = coupled.close_loop(
+        coupled.free_wheelset(desc.model, omega),
+        coupled.Loop({w: dataclasses.replace(p, spectrum_vertical=0.0, spectrum_lateral=0.0,
+                                             **pulses[w]) for w, p in desc.contacts.items()},
+                     {}, omega))
+    y = coupled.response(closed, times)
+    out = closed.system.output_names
+    worst_exact = worst_full = 0.0
+    for name in names:
+        if name.startswith("F_rail_"):
+            wheel, axis = name[len("F_rail_"):].rsplit("_", 1)
+            ref = y[:, out.index(f"{wheel}.F_{axis}")]
+        else:
+            ref = y[:, out.index(name)]
+        step_ref = steps[:, inside.output_index(name)]
+        exact = np.abs(result[name] - step_ref).max() / np.abs(step_ref).max()
+        full = np.abs(result[name] - ref).max() / np.abs(ref).max()
+        print(f"{name}: {exact:.1e} of the exact steps, {full:.1e} of the full model")
+        worst_exact, worst_full = max(worst_exact, exact), max(worst_full, full)
+    assert worst_exact < 1e-9
+    assert worst_full < 6e-3
+
+
+def test_contact_inside_rail_ramps_with_its_rate(cut_package):
+    """Over a step the FMU moves a rail position input with its rate input and reports
+    the contact force at the ramp's end: after one step of h with r = 0, r' = 0.1 m/s
+    and the wheel at rest, the rail input reads h r' and the force is k r' h + c r'
+    minus the wheel's own motion (small over 1e-6 s): to 1e-3 of the force."""
+    from fmpy import simulate_fmu
+
+    h, rate = 1e-6, 0.1
+    result = simulate_fmu(str(cut_package["fmu"]), stop_time=h, step_size=h,
+                          output_interval=h, start_values={"r_rate_left_wheel_z": rate},
+                          output=["r_left_wheel_z", "F_rail_left_wheel_z"])
+    law = embedded_contact.contact_laws(
+        system.load_description(DESCRIPTION).contacts)["left_wheel"]
+    k, c = law.stiffness[2], law.damping[2]
+    assert result["r_left_wheel_z"][-1] == pytest.approx(h * rate, rel=1e-12)
+    assert result["F_rail_left_wheel_z"][-1] == pytest.approx(k * rate * h + c * rate,
+                                                              rel=1e-3)
+
+
+# ------------------------------------------------------------------ the package
+
+def run_package(cut_package, master: str, jobs: Path) -> History:
+    job = dict(scenario=master, description=str(DESCRIPTION), ssp=str(cut_package["ssp"]),
+               step=STEP, stop_time=0.05, cut="suspension")
+    result = run_scenario(job, jobs, timeout=600.0, runner=SYSTEM_RUNNER)
+    return History(result["time"], tuple(str(n) for n in result["names"]), result["values"])
+
+
+@pytest.mark.parametrize("master, initial", [("libcosim", "rail"), ("fmpy", "zero")],
+                         ids=["libcosim", "fmpy"])
+def test_suspension_cut_plumbing(cut_package, inside, desc, tmp_path, master, initial):
+    """Issue check: the package cut at the suspension, run by each master, equals in
+    every recorded output (the wheelset's contact forces and motion, the journals'
+    forces, the rails) the discrete-time system the master implies, to 1e-9 of each
+    output's peak: each FMU's exact step with the rails ramping, the suspension one step
+    late, the master's initial values.  The other initialisation differs well above."""
+    history = run_package(cut_package, master, tmp_path)
+    d = dataclasses.replace(desc, step=STEP, stop_time=0.05)
+    wheelset = coupled.reduced_wheelset(inside, d.omega)
+    implied = coupling_study.implied_history(wheelset, d, initial=initial)
+    n = min(len(history.time), len(implied.time))
+    assert set(implied.names) <= set(history.names)
+    worst, where = 0.0, ""
+    for name in implied.names:
+        ref, got = implied[name][:n], history[name][:n]
+        err = np.abs(got - ref).max() / np.abs(ref).max()
+        if err > worst:
+            worst, where = err, name
+    print(f"\n{master}: largest difference from the implied system {worst:.2e} ({where})")
+    # The speed table's steps are within 1e-12 of the exact ones, 500 of them.
+    assert worst < 1e-9, where
+    other = coupling_study.implied_history(wheelset, d,
+                                           initial="zero" if initial == "rail" else "rail")
+    assert max(np.abs(history[nm][:n] - other[nm][:n]).max() / np.abs(other[nm]).max()
+               for nm in implied.names) > 1e-6
+
+
+def test_suspension_cut_converges_to_the_monolithic_loop(inside, desc):
+    """Cut at the suspension, the implied co-simulation converges to the monolithic loop
+    at first order (the suspension's delay), and at a step ten times the contact cut's
+    1e-5 s its contact forces are closer to the monolithic loop than the contact cut's
+    at 1e-5 s (measured 1.9 % against 3.4 %, README)."""
+    found = coupling_study.step_convergence(coupled.reduced_wheelset(inside, desc.omega),
+                                            desc, (2e-4, 1e-4, 5e-5), 0.05)
+    print("\n" + "\n".join(f"{h:g} s: {e}" for h, e in zip(found.steps, found.errors)))
+    assert 0.9 < found.order < 1.2
+    contact = found.errors[1]["contact forces"]
+    assert contact < 0.03
+
+
+# ------------------------------------------------------------------ stable step
+
+def test_suspension_cut_stable_step_is_the_suspension_delay_limit(inside, desc):
+    """Issue check: the loop cut at the suspension is stable up to the delay limit
+    2c/(3k) of its stiffest suspension direction (longitudinal, 1e7 N/m with 1e4 N s/m:
+    0.67 ms, 7.5 times the contact cut's), within 2 %, and the limit follows that
+    direction's c/k: doubling its damper doubles it, doubling its spring halves it."""
+    wheelset = coupled.reduced_wheelset(inside, desc.omega)
+    study = coupling_study.stability_study(wheelset, desc.loop)
+    point, axis = study.limiting
+    limit = study.delay_limits[study.limiting]
+    print(f"\nlargest stable step {study.bisection.step:.4g} s, delay limit of the {axis} "
+          f"suspension {limit:.4g} s, critical mode {study.critical_frequency:.1f} Hz")
+    assert axis == "x"
+    assert limit == pytest.approx(2 * 1e4 / (3 * 1e7))
+    assert abs(study.bisection.step / limit - 1) < 0.02
+    for change, expected in ((dict(damping_x=2e4), 2.0), (dict(stiffness_x=2e7), 0.5)):
+        suspensions = {b: dataclasses.replace(p, **change) for b, p in desc.suspensions.items()}
+        other = coupling_study.stability_study(
+            wheelset, dataclasses.replace(desc.loop, suspensions=suspensions))
+        ratio = other.bisection.step / study.bisection.step
+        print(f"{change}: {other.bisection.step:.4g} s ({ratio:.2f}x)")
+        assert abs(ratio / expected - 1) < 0.1, change
+
+
+def test_cut_is_validated():
+    """A cut other than the two, or the suspension cut with the rolling contact, is
+    refused naming the entry."""
+    data = dict(name="x", model=str(ROOT / "models" / "ru1sh_wheelset.toml"), omega=-100.0,
+                step=1e-5, stop_time=0.1, cut="wheel")
+    with pytest.raises(system.SystemDescriptionError, match="cut: expected one of "
+                                                           "contact, suspension"):
+        system.parse_description(data)
+    data.update(cut="suspension", contact_model="rolling")
+    with pytest.raises(system.SystemDescriptionError, match="cut: 'suspension'"):
+        system.parse_description(data)
+    assert track  # the laws the components share
