@@ -1,16 +1,21 @@
 """Wall time of one simulated second of the closed loop (wheelset, two contacts, two
-suspensions) in libcosim at the recommended communication step, with each wheelset
-backend available.
+suspensions) in libcosim, cut at the contact with each wheelset backend available and
+cut at the suspension (the contact inside the native wheelset FMU), each at its step.
 
-    python benchmarks/closed_loop.py [systems/closed_loop.toml] [--step H] [--time T]
-                                     [--backend pythonfmu|native ...]
+    python benchmarks/closed_loop.py [systems/closed_loop.toml] [--step H]
+                                     [--suspension-step H] [--time T]
+                                     [--backend pythonfmu|native ...] [--cut contact|suspension ...]
 
-For each backend the package is built (free wheelset FMU of that backend, the contact
-and suspension FMUs, the SSP), then run in a fresh process for ``--time`` simulated
-seconds (default 0.2) with the description's rail; the figure printed is the wall time
-scaled to one simulated second, with the steps per second, and the time of the monolithic
-finite-element reference on the same samples (numpy, exact), for scale.  Ratios within
-one run are the figures to compare (shared, noisy machines).
+For each case the package is built (free wheelset FMU of that backend, with its contact
+inside when cut at the suspension; the component FMUs; the SSP), then run in a fresh
+process for ``--time`` simulated seconds (default 0.2) with the description's rail; the
+figure printed is the wall time scaled to one simulated second and the real-time factor,
+with the steps per second, the contact forces' largest difference from the monolithic
+loop on the same samples (relative to each force's peak), and the time of the monolithic
+finite-element reference (numpy, exact), for scale.  Steps: 1e-5 s cut at the contact
+(the description's, 3 % contact forces), 1e-4 s at the suspension (2 % over 0.02 s,
+docs/coupling.md).  Ratios within one run are the figures to compare (shared, noisy
+machines).
 """
 
 from __future__ import annotations
@@ -35,8 +40,9 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-#: The README's recommended communication step [s].
+#: The recommended communication step of each cut [s] (docs/coupling.md).
 RECOMMENDED_STEP = 1e-5
+SUSPENSION_STEP = 1e-4
 
 
 def backends() -> list[str]:
@@ -52,59 +58,32 @@ def backends() -> list[str]:
 
 
 def build(desc, backend: str, out: Path, step: float) -> Path:
-    """The package with the wheelset FMU of ``backend`` (native: Linux binary only), its
-    default step (speed table) the run's step."""
+    """The package of ``desc`` (its cut) with the wheelset FMU of ``backend`` (native:
+    Linux binary only), its default step (speed table) the run's step."""
     from wheelset.vehicle import system
 
-    wheelset = system.build_wheelset_fmu(desc.model, out / f"ru1sh_free_{backend}.fmu",
-                                         backend, platforms=("linux64",), step=step)
-    return system.build_ssp(desc, out / f"closed_loop_{backend}.ssp", wheelset, out)
+    inside = desc.cut == "suspension"
+    tag = f"{backend}_{desc.cut}"
+    wheelset = system.build_wheelset_fmu(desc.model, out / f"ru1sh_free_{tag}.fmu",
+                                         backend, platforms=("linux64",), step=step,
+                                         contacts=desc.contacts if inside else None)
+    return system.build_ssp(dataclasses.replace(desc, step=step),
+                            out / f"closed_loop_{tag}.ssp", wheelset, out / tag)
 
 
 def child(job_file: str) -> int:
-    """Run one package, or the wheelset FMU alone, in its own process and print the
-    wall time as JSON."""
+    """Run one package in its own process and print the wall time as JSON."""
     from wheelset.vehicle import system
 
     job = json.loads(Path(job_file).read_text())
-    if job.get("alone"):
-        return alone(job)
     desc = dataclasses.replace(system.load_description(job["description"]),
-                               step=job["step"], stop_time=job["time"])
+                               step=job["step"], stop_time=job["time"], cut=job["cut"])
     start = time.perf_counter()
     history = system.run_libcosim(job["ssp"], desc)
     wall = time.perf_counter() - start
-    import numpy as np
-
     np.save(job["out"], history.values)
-    print("RESULT " + json.dumps(dict(wall=wall, steps=len(history.time))))
-    return 0
-
-
-def alone(job) -> int:
-    """The wheelset FMU alone in libcosim (no connections), its outputs read every step
-    as a run reads them: the cost the loop adds on top of the wheelset is the rest."""
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
-    steps = int(round(job["time"] / job["step"]))
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-
-    log_output_level(CosimLogLevel.ERROR)
-    execution = CosimExecution.from_step_size(step_size=int(round(job["step"] * 1e9)))
-    index = execution.add_local_slave(CosimLocalSlave(fmu_path=job["fmu"],
-                                                      instance_name="wheelset"))
-    refs = [v.reference for v in execution.slave_variables(index)
-            if v.name.decode().startswith(("d_", "v_"))]
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    start = time.perf_counter()
-    for _ in range(steps):
-        execution.step(1)
-        observer.last_real_values(index, refs)
-    wall = time.perf_counter() - start
-    print("RESULT " + json.dumps(dict(wall=wall, steps=steps)))
+    print("RESULT " + json.dumps(dict(wall=wall, steps=len(history.time),
+                                      names=list(history.names))))
     return 0
 
 
@@ -121,54 +100,75 @@ def run_child(job: dict, work: Path) -> dict:
     return json.loads(lines[-1][len("RESULT "):])
 
 
+def contact_force_error(desc, names, values, step: float, time_: float) -> float:
+    """The contact forces' largest difference from the monolithic loop, relative to each
+    force's peak."""
+    from wheelset.vehicle import system
+
+    times = step * np.arange(1, values.shape[0] + 1)
+    reference = system.monolithic_history(dataclasses.replace(desc, step=step), times)
+    worst = 0.0
+    for name in reference.names:
+        if ".F_rail_" in name or (name.startswith("contact_") and ".F_" in name):
+            ref = reference[name]
+            got = values[:, list(names).index(name)]
+            worst = max(worst, float(np.abs(got - ref).max() / np.abs(ref).max()))
+    return worst
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("description", nargs="?",
                         default=str(ROOT / "systems" / "closed_loop.toml"))
-    parser.add_argument("--step", type=float, default=RECOMMENDED_STEP)
+    parser.add_argument("--step", type=float, default=RECOMMENDED_STEP,
+                        help="step cut at the contact [s]")
+    parser.add_argument("--suspension-step", type=float, default=SUSPENSION_STEP,
+                        help="step cut at the suspension [s]")
     parser.add_argument("--time", type=float, default=0.2, help="simulated time [s]")
     parser.add_argument("--backend", action="append", help="default: every available")
+    parser.add_argument("--cut", action="append", choices=("contact", "suspension"),
+                        help="default: both")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        from wheelset.fmu import run_then_exit
+        from wheelset.commandline import run_then_exit
 
         run_then_exit(lambda: child(args.child))
 
     from wheelset.vehicle import system
 
-    desc = system.load_description(args.description)
-    print(f"closed loop {desc.name}: omega = {desc.omega:g} rad/s, step {args.step:g} s, "
-          f"{args.time:g} s simulated ({int(round(args.time / args.step))} steps), "
-          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
-    histories = {}
+    base = system.load_description(args.description)
+    print(f"closed loop {base.name}: omega = {base.omega:g} rad/s, {args.time:g} s "
+          f"simulated, OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
+    cases = []
+    for cut in args.cut or ("contact", "suspension"):
+        for backend in (args.backend or backends()):
+            if cut == "suspension" and backend != "native":
+                continue  # the contact inside is native only
+            cases.append((cut, backend))
     with tempfile.TemporaryDirectory(prefix="wheelset_bench_") as tmp:
         work = Path(tmp)
-        for backend in args.backend or backends():
-            ssp = build(desc, backend, work, args.step)
-            out = work / f"history_{backend}.npy"
-            result = run_child(dict(description=args.description, ssp=str(ssp),
-                                    step=args.step, time=args.time, out=str(out)), work)
-            histories[backend] = np.load(out)
-            single = run_child(dict(alone=True, fmu=str(work / f"ru1sh_free_{backend}.fmu"),
-                                    step=args.step, time=args.time), work)
+        for cut, backend in cases:
+            step = args.step if cut == "contact" else args.suspension_step
+            desc = dataclasses.replace(base, cut=cut, step=step, stop_time=args.time)
+            ssp = build(desc, backend, work, step)
+            out = work / f"history_{backend}_{cut}.npy"
+            result = run_child(dict(description=args.description, ssp=str(ssp), step=step,
+                                    time=args.time, out=str(out), cut=cut), work)
+            error = contact_force_error(desc, result["names"], np.load(out), step, args.time)
             per_second = result["wall"] / args.time
-            print(f"  {backend:9s} closed loop in libcosim: {per_second:8.1f} s wall per "
-                  f"simulated second ({result['steps'] / result['wall']:,.0f} steps/s, "
-                  f"{1e3 * result['wall'] / result['steps']:.3f} ms a step, 5 FMUs)")
-            print(f"  {backend:9s} wheelset FMU alone:      {single['wall'] / args.time:8.1f} s "
-                  f"wall per simulated second; the loop costs "
-                  f"{result['wall'] / single['wall']:.2f}x the wheelset alone")
-    if len(histories) == 2:
-        a, b = histories.values()
-        diff = float(np.max(np.abs(a - b) / np.maximum(np.abs(b).max(axis=0), 1e-300)))
-        print(f"  the two backends' runs agree to {diff:.1e} of each output's peak")
+            fmus = 3 + 2 * (cut == "contact") + 2 * (cut == "suspension")
+            print(f"  cut at the {cut:10s} {backend:9s} step {step:g} s: {per_second:8.2f} s "
+                  f"wall per simulated second (real-time factor {1 / per_second:.3g}; "
+                  f"{result['steps'] / result['wall']:,.0f} steps/s, "
+                  f"{1e3 * result['wall'] / result['steps']:.3f} ms a step, {fmus} FMUs); "
+                  f"contact forces within {100 * error:.1f} % of the monolithic loop")
     times = args.step * np.arange(int(round(args.time / args.step)) + 1)
     start = time.perf_counter()
-    system.monolithic_history(dataclasses.replace(desc, step=args.step), times[1:])
+    system.monolithic_history(dataclasses.replace(base, step=args.step), times[1:])
     mono = time.perf_counter() - start
-    print("  monolithic finite-element reference (exact, numpy): "
-          f"{mono / args.time:.1f} s wall per simulated second")
+    print("  monolithic finite-element reference (exact, numpy) at "
+          f"{args.step:g} s: {mono / args.time:.1f} s wall per simulated second")
     return 0
 
 

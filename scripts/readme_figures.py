@@ -922,10 +922,7 @@ def _system_accuracy(sources: Sources) -> SimpleNamespace:
 
 @figure("system-accuracy-table", "system-accuracy", EXACT)
 def _(r):
-    lines = ["| step [s] | " + " | ".join(r.groups) + " |", "|---:|" + "---:|" * len(r.groups)]
-    for h, errors in zip(r.found.steps, r.found.errors):
-        lines.append(f"| {h:g} | " + " | ".join(f"{errors[g]:.2e}" for g in r.groups) + " |")
-    return "\n".join(lines)
+    return _figure_table(r)
 
 
 @figure("system-order", "system-accuracy", EXACT)
@@ -947,6 +944,74 @@ def _(r):
 @figure("system-guidance-error", "system-accuracy", EXACT)
 def _(r):
     return percent(_contact_error(r))
+
+
+@group("suspension-cut", 25)
+def _suspension_cut(sources: Sources) -> SimpleNamespace:
+    """What `wheelset system study --cut suspension` computes: the loop cut at the
+    primary suspension, the contact inside the wheelset FMU (its default steps and
+    time), its stable step at the loop's speed and that step's c/k scaling."""
+    from wheelset.cli.system import STUDY_STEPS
+    from wheelset.vehicle import coupled, coupling_study, embedded_contact
+
+    desc = dataclasses.replace(_description(sources), cut="suspension")
+    inside = embedded_contact.with_contact(_free_wheelset(desc),
+                                           embedded_contact.contact_laws(desc.contacts))
+    wheelset = coupled.reduced_wheelset(inside, desc.omega)
+    found = coupling_study.step_convergence(wheelset, desc, STUDY_STEPS["suspension"], 0.02)
+    study = coupling_study.stability_study(wheelset, desc.loop)
+    ratios = {}
+    for key, change in (("damping", "damping_x"), ("stiffness", "stiffness_x")):
+        suspensions = {b: dataclasses.replace(p, **{change: 2 * getattr(p, change)})
+                       for b, p in desc.suspensions.items()}
+        other = coupling_study.stability_study(
+            wheelset, dataclasses.replace(desc.loop, suspensions=suspensions))
+        ratios[key] = other.bisection.step / study.bisection.step
+    return SimpleNamespace(desc=desc, found=found, study=study, ratios=ratios,
+                           groups=tuple(coupling_study.COLUMN_GROUPS))
+
+
+@figure("cut-accuracy-table", "suspension-cut", EXACT)
+def _(r):
+    return _figure_table(r)
+
+
+def _figure_table(r) -> str:
+    lines = ["| step [s] | " + " | ".join(r.groups) + " |", "|---:|" + "---:|" * len(r.groups)]
+    for h, errors in zip(r.found.steps, r.found.errors):
+        lines.append(f"| {h:g} | " + " | ".join(f"{errors[g]:.2e}" for g in r.groups) + " |")
+    return "\n".join(lines)
+
+
+@figure("cut-order", "suspension-cut", EXACT)
+def _(r):
+    return f"{r.found.order:.2f}"
+
+
+@figure("cut-contact-error", "suspension-cut", EXACT)
+def _(r):
+    """The contact forces' error at 1e-4 s, ten times the contact cut's step."""
+    return percent(r.found.errors[r.found.steps.index(1e-4)]["contact forces"])
+
+
+@figure("cut-step", "suspension-cut", EXACT)
+def _(r):
+    return f"{r.study.bisection.step:.2e}"
+
+
+@figure("cut-delay-limit", "suspension-cut", EXACT)
+def _(r):
+    return f"`2 c_x/(3 k_x) = {e(r.study.delay_limits[r.study.limiting], 3)} s`"
+
+
+@figure("cut-damping-ratio", "suspension-cut", EXACT)
+def _(r):
+    return f"{r.ratios['damping']:.2f}"
+
+
+@figure("cut-stiffness-ratio", "suspension-cut", EXACT)
+def _(r):
+    return f"{r.ratios['stiffness']:.2f}"
 
 
 # --------------------------------------------------------------------------- hunting

@@ -137,7 +137,7 @@ def _fresh_clone_builds(folder: Path) -> dict:
                       "--backend", "pythonfmu"], folder)
     assert fmu.returncode == 0, fmu.stdout + fmu.stderr
     package = on_terminal(["system", "build", str(CLOSED_LOOP), "--backend", "pythonfmu",
-                           "--quiet"], folder)
+                           "--components", "pythonfmu", "--quiet"], folder)
     assert package.returncode == 0, package.stdout + package.stderr
     return dict(work=folder, fmu=fmu, package=package)
 
@@ -147,7 +147,8 @@ def fresh_clone_builds(tmp_path_factory) -> dict:
     """Two commands a new user runs in one working folder ``work``: ``python3
     build_fmu.py --supports free --backend pythonfmu`` (stderr to a pipe; its run
     ``fmu``), then ``wheelset system build systems/closed_loop.toml --backend pythonfmu
-    --quiet`` (stderr on a terminal; its run ``package``).  Once per session: the free
+    --components pythonfmu --quiet`` (stderr on a terminal; its run ``package``; the
+    native components have their own tests, tests/test_native_components.py).  Once per session: the free
     FMU and its validation (tests/test_fmu.py), the closed loop's package
     (tests/test_closed_loop.py) and the commands themselves
     (tests/test_system_command.py) are read from it.  Readers must not write into

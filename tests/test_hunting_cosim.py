@@ -60,7 +60,8 @@ def package(tmp_path_factory, native_free_fmu):  # noqa: F811
     desc = system.load_description(DESCRIPTION)
     assert desc.step == SYSTEM_STEP  # the FMU's default step is the system's
     fmu = Path(shutil.copy2(native_free_fmu, out / "ru1sh_free.fmu"))
-    return desc, system.build_ssp(desc, out / "hunting.ssp", fmu, out), out
+    return desc, system.build_ssp(desc, out / "hunting.ssp", fmu, out,
+                                  components="pythonfmu"), out
 
 
 def run_package(package, speeds: dict, stop_time: float) -> dict:

@@ -4,8 +4,8 @@ the same contact, and the package cut there run by libcosim and by fmpy against 
 discrete-time system the master implies; its stability limit and the limit's scaling
 with the suspension's c/k.
 
-FMU runs of the package (pythonfmu components) happen in tests/system_runner.py's own
-process; the native wheelset FMU alone runs here.
+FMU runs of the package (native components) happen in tests/system_runner.py's own
+process, as every package run; the native wheelset FMU alone runs here.
 """
 
 from __future__ import annotations
@@ -51,12 +51,14 @@ def inside(desc, free):
 @pytest.fixture(scope="module")
 def cut_package(desc, tmp_path_factory):
     """The package cut at the suspension, as ``wheelset system build --cut suspension``
-    builds it (the wheelset FMU compiled for Linux only, at the runs' step)."""
+    builds it (every FMU native, compiled for Linux only; the wheelset at the runs'
+    step)."""
     folder = tmp_path_factory.mktemp("suspension_cut")
     d = dataclasses.replace(desc, step=STEP)
     fmu = system.build_wheelset_fmu(d.model, folder / "ru1sh_free_contact.fmu", "native",
                                     platforms=("linux64",), step=STEP, contacts=d.contacts)
-    ssp = system.build_ssp(d, folder / "closed_loop_suspension.ssp", fmu, folder)
+    ssp = system.build_ssp(d, folder / "closed_loop_suspension.ssp", fmu, folder,
+                           platforms=("linux64",))  # native components
     return dict(fmu=fmu, ssp=ssp, dir=folder)
 
 

@@ -40,6 +40,7 @@ def add_system_command(subparsers) -> None:
     b.add_argument("description", nargs="?", default=default)
     b.add_argument("--backend", choices=system.BACKENDS, default="native",
                    help="wheelset FMU backend (default native, as build_fmu.py)")
+    add_components(b)
     b.add_argument("-o", "--output", help="the .ssp (default build/NAME.ssp, "
                                           "build/NAME_suspension.ssp cut at the "
                                           "suspension; its FMUs in build/NAME/ beside)")
@@ -56,6 +57,7 @@ def add_system_command(subparsers) -> None:
     r.add_argument("--build-dir", default="build")
     r.add_argument("--backend", choices=system.BACKENDS, default="native",
                    help="wheelset FMU backend when the package is built (default native)")
+    add_components(r)
     add_cut(r)
     st = add_command(sub, "study", run_study, help="largest stable step and convergence "
                                                    "with the step against the monolithic loop")
@@ -74,6 +76,12 @@ def add_system_command(subparsers) -> None:
 #: Default steps of ``wheelset system study`` by cut [s].
 STUDY_STEPS = {"contact": (4e-5, 2e-5, 1e-5, 5e-6, 2.5e-6),
                "suspension": (4e-4, 2e-4, 1e-4, 5e-5, 2.5e-5)}
+
+
+def add_components(parser) -> None:
+    parser.add_argument("--components", choices=system.COMPONENT_BACKENDS, default="native",
+                        help="component FMUs when the package is built: native (C, "
+                             "default; the rolling contact stays pythonfmu) or pythonfmu")
 
 
 def add_cut(parser) -> None:
@@ -102,7 +110,7 @@ def package_name(desc: system.SystemDescription) -> str:
 
 
 def _package(desc: system.SystemDescription, target: Path, backend: str,
-             stage: Stages) -> Path:
+             stage: Stages, components: str = "native") -> Path:
     """Build the free wheelset FMU (cut at the suspension: with the contact inside) and
     the components in the package's folder, then the package."""
     folder = system.fmu_folder(target)
@@ -118,7 +126,7 @@ def _package(desc: system.SystemDescription, target: Path, backend: str,
     fmu = system.build_wheelset_fmu(desc.model, folder / f"{name}.fmu", backend,
                                     step=desc.step, contacts=desc.contacts if inside else None)
     stage("building the contact and suspension FMUs and the package")
-    return system.build_ssp(desc, target, fmu, folder)
+    return system.build_ssp(desc, target, fmu, folder, components=components)
 
 
 def _stale(target: Path, desc: system.SystemDescription) -> bool:
@@ -131,7 +139,7 @@ def _stale(target: Path, desc: system.SystemDescription) -> bool:
 def run_build(args) -> int:
     desc = described(args)
     target = Path(args.output or Path("build") / f"{package_name(desc)}.ssp")
-    print(_package(desc, target, args.backend, stages_of(args)))
+    print(_package(desc, target, args.backend, stages_of(args), args.components))
     return 0
 
 
@@ -149,7 +157,7 @@ def run_run(args) -> int:
     build = Path(args.build_dir)
     ssp = build / f"{package_name(desc)}.ssp"
     if _stale(ssp, desc):
-        _package(desc, ssp, args.backend, stage)
+        _package(desc, ssp, args.backend, stage, args.components)
     start = time.perf_counter()
     if args.master == "libcosim":
         history = system.run_libcosim(ssp, desc, progress=progress_of(args))

@@ -41,8 +41,8 @@ Over a co-simulation step the rail position is not held but moves with its rate,
 integrates the ramp, :func:`wheelset.reduction.stepping.zoh`), and the FMU advances its
 rail position input to ``r_k + h r'_k`` after the step, so the contact force it gives at
 the step's end is the one on the ramp's end.  A rail held instead would hit the stiff
-contact spring with a step ``k r' h`` every step: the force of a rail held over 1e-4 s
-is 12 % wrong on the default rail, of the ramp 2 % (README, "Where to cut the loop").
+contact spring with a step ``k r' h`` every step, several times the ramp's error
+(docs/coupling.md, "Cut at the suspension").
 
 The rigid motions the contact does not hold (longitudinal translation and yaw: no
 longitudinal spring) stay free: the primary suspension holds them.

@@ -188,10 +188,12 @@ def compiler() -> list[str]:
 
 
 def compile_binaries(sources: Path, binaries: Path, identifier: str,
-                     options: NativeOptions = NativeOptions()) -> dict[str, Path]:
-    """Compile the runtime in ``sources`` for every platform of ``options``, in
-    parallel; ``{platform: shared library}`` (platforms as in ``options``, the
-    libraries in the folders of its FMI version).
+                     options: NativeOptions = NativeOptions(),
+                     files: tuple[str, ...] | None = None) -> dict[str, Path]:
+    """Compile the runtime in ``sources`` (its C ``files``, default the wheelset's,
+    :func:`c_sources`) for every platform of ``options``, in parallel; ``{platform:
+    shared library}`` (platforms as in ``options``, the libraries in the folders of its
+    FMI version).
 
     Raises
     ------
@@ -207,7 +209,8 @@ def compile_binaries(sources: Path, binaries: Path, identifier: str,
         out.parent.mkdir(parents=True, exist_ok=True)
         command = (compiler() + ["-target", target.triple, "-shared", *options.cflags,
                                  "-o", str(out)]
-                   + [str(sources / c) for c in c_sources(options.fmi_version)]
+                   + [str(sources / c)
+                      for c in (files or c_sources(options.fmi_version))]
                    + (["-fPIC", "-lm"] if target.platform != "win64" else [])
                    + ([f"-Wl,-install_name,@rpath/{out.name}"]
                       if target.platform == "darwin64" else []))

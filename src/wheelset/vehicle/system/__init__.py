@@ -15,12 +15,14 @@ from .description import (CONTACT_MODELS, INTEGER_KEYS, RAIL_CONNECTORS, WHEELSE
 from .monolithic import hunting_reference, monolithic_history
 from .run import (LATERAL, NANOSECONDS, YAW, History, extracted, run_fmpy, run_libcosim,
                   wheelset_motion, write_csv)
-from .ssp import (BACKENDS, NS, SSD, build_ssp, build_wheelset_fmu, fmu_folder,
-                  reduced_model_of, ssd_xml)
+from .ssp import (BACKENDS, COMPONENT_BACKENDS, NS, SSD, build_component_fmu, build_ssp,
+                  build_wheelset_fmu, component_fmu_name, fmu_folder, reduced_model_of,
+                  ssd_xml)
 
-__all__ = ["BACKENDS", "CONTACT_MODELS", "History", "INTEGER_KEYS", "LATERAL",
+__all__ = ["BACKENDS", "COMPONENT_BACKENDS", "CONTACT_MODELS", "History", "INTEGER_KEYS", "LATERAL",
            "NANOSECONDS", "NS", "RAIL_CONNECTORS", "RollingGeometry", "SSD", "SystemDescription",
-           "SystemDescriptionError", "WHEELSET", "YAW", "build_ssp", "build_wheelset_fmu",
+           "SystemDescriptionError", "WHEELSET", "YAW", "build_component_fmu", "build_ssp",
+           "build_wheelset_fmu", "component_fmu_name",
            "connections", "contact_element", "elements", "extracted", "fmu_folder", "hunting_reference",
            "load_description",
            "monolithic_history", "parameter_bindings", "parse_description",

@@ -1,5 +1,8 @@
 """The closed loop's SSP 1.0 package: its FMUs and ``SystemStructure.ssd``.
 
+The component FMUs are native (C) by default, pythonfmu on request
+(:data:`COMPONENT_BACKENDS`); the rolling contact is pythonfmu in either case.
+
 :func:`build_ssp` builds one wheel-rail contact FMU and one primary-suspension FMU type
 (:mod:`wheelset.vehicle.components`) and writes the package (``.ssp``:
 ``SystemStructure.ssd`` and the FMUs under ``resources/``) with one component instance
@@ -157,8 +160,45 @@ def fmu_folder(package: str | Path) -> Path:
     return Path(package).with_suffix("")
 
 
+#: How the component FMUs are built: ``native`` (C, :mod:`~wheelset.vehicle.native_components`;
+#: the rolling contact has no native model and stays pythonfmu) or ``pythonfmu``.
+COMPONENT_BACKENDS = ("native", "pythonfmu")
+
+
+def component_fmu_name(kind: str, components: str) -> str:
+    """The file name of a component FMU in a package.
+
+    Examples
+    --------
+    >>> component_fmu_name("suspension", "native"), component_fmu_name("contact", "pythonfmu")
+    ('primary_suspension_native.fmu', 'wheel_rail_contact.fmu')
+    """
+    from ..native_components import NATIVE_KINDS
+
+    stem = {"contact": "wheel_rail_contact", "rolling_contact": "rolling_contact",
+            "suspension": "primary_suspension"}[kind]
+    native = components == "native" and kind in NATIVE_KINDS
+    return f"{stem}_native.fmu" if native else f"{stem}.fmu"
+
+
+def build_component_fmu(kind: str, target: Path, step: float, components: str,
+                        platforms: tuple[str, ...] | None = None) -> Path:
+    """Build one component FMU with the ``components`` backend (native where the kind
+    has a native model)."""
+    from ..components import build_component
+    from ..native_components import NATIVE_KINDS, build_native_component
+
+    if components not in COMPONENT_BACKENDS:
+        raise ValueError(f"components: expected one of {', '.join(COMPONENT_BACKENDS)}, "
+                         f"found {components!r}")
+    if components == "native" and kind in NATIVE_KINDS:
+        return build_native_component(kind, target, step=step, platforms=platforms)
+    return build_component(kind, target, step=step)
+
+
 def build_ssp(desc: SystemDescription, target: str | Path, wheelset_fmu: str | Path,
-              component_dir: str | Path | None = None) -> Path:
+              component_dir: str | Path | None = None, components: str = "native",
+              platforms: tuple[str, ...] | None = None) -> Path:
     """Write the SSP package of ``desc`` at ``target`` (atomically).
 
     Parameters
@@ -171,17 +211,19 @@ def build_ssp(desc: SystemDescription, target: str | Path, wheelset_fmu: str | P
     component_dir : str or Path, optional
         Where the contact and suspension FMUs are built (default: the package's own
         folder, :func:`fmu_folder`).
+    components : str
+        :data:`COMPONENT_BACKENDS`: native (default) or pythonfmu component FMUs.
+    platforms : tuple of str, optional
+        Platforms of the native components (default every one).
     """
-    from ..components import build_component
-
     target = Path(target)
     component_dir = Path(component_dir) if component_dir else fmu_folder(target)
     contact_kind = CONTACT_MODELS[desc.contact_model][0]
-    fmus = {"contact": component_dir / ("wheel_rail_contact.fmu" if contact_kind == "contact"
-                                        else "rolling_contact.fmu"),
-            "suspension": component_dir / "primary_suspension.fmu"}
+    fmus = {"contact": component_dir / component_fmu_name(contact_kind, components),
+            "suspension": component_dir / component_fmu_name("suspension", components)}
     for kind, path in fmus.items():
-        build_component(contact_kind if kind == "contact" else kind, path, step=desc.step)
+        build_component_fmu(contact_kind if kind == "contact" else kind, path, desc.step,
+                            components, platforms)
     wheelset_fmu = Path(wheelset_fmu)
     sources = {WHEELSET: f"resources/{wheelset_fmu.name}"}
     per_wheel = rail_element if desc.cut == "suspension" else contact_element

@@ -13,6 +13,7 @@
 #include "instance.h"
 
 typedef char value_references_agree[sizeof(fmi2ValueReference) == sizeof(ValueReference) ? 1 : -1];
+typedef char integers_agree[sizeof(fmi2Integer) == sizeof(int) ? 1 : -1];
 
 /* The host's logger takes a format; the model's messages are formatted already.  The
  * environment is the instance's copy of the host's callbacks. */
@@ -138,7 +139,12 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[]) {
+#if HAS_INTEGERS
+    CHECK("fmi2GetInteger", READABLE);
+    return (fmi2Status)get_integers(instance, "fmi2GetInteger", vr, nvr, value);
+#else
     NO_VARIABLES("fmi2GetInteger", nvr);
+#endif
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -153,7 +159,12 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[]) {
+#if HAS_INTEGERS
+    CHECK("fmi2SetInteger", SETTABLE);
+    return (fmi2Status)set_integers(instance, "fmi2SetInteger", vr, nvr, value);
+#else
     NO_VARIABLES("fmi2SetInteger", nvr);
+#endif
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,

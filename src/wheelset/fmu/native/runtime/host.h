@@ -27,6 +27,17 @@ typedef unsigned int ValueReference;
 
 typedef enum { ModelExchange, CoSimulation } InterfaceType;
 
+/* The instance's state in the FMI state machine (flags, so that a check names a set). */
+typedef enum {
+    StartAndEnd = 1 << 0,
+    Instantiated = 1 << 1,
+    InitializationMode = 1 << 2,
+    EventMode = 1 << 3,
+    ContinuousTimeMode = 1 << 4,
+    StepComplete = 1 << 5,
+    Terminated = 1 << 6,
+} ModelState;
+
 /* How a layer passes a message on to its host's logger. */
 typedef void HostLogger(void *environment, const char *instance_name, Status status,
                         const char *category, const char *message);

@@ -102,6 +102,36 @@ Status set_reals(ModelInstance *instance, const char *function, const ValueRefer
     return StatusOK;
 }
 
+#if HAS_INTEGERS
+Status get_integers(ModelInstance *instance, const char *function, const ValueReference vr[],
+                    size_t n, int value[]) {
+    if (n == 0) return StatusOK;
+    if (!not_null(instance, function, vr, "valueReferences") ||
+        !not_null(instance, function, value, "values"))
+        return StatusError;
+    for (size_t i = 0; i < n; i++)
+        if (model_get_integer(instance, vr[i], &value[i]) != StatusOK) return StatusError;
+    return StatusOK;
+}
+
+Status set_integers(ModelInstance *instance, const char *function, const ValueReference vr[],
+                    size_t n, const int value[]) {
+    if (n == 0) return StatusOK;
+    if (!not_null(instance, function, vr, "valueReferences") ||
+        !not_null(instance, function, value, "values"))
+        return StatusError;
+    ModelValues saved = instance->values;
+    for (size_t i = 0; i < n; i++) {
+        if (model_set_integer(instance, vr[i], value[i]) != StatusOK) {
+            instance->values = saved;
+            model_values_changed(instance);
+            return StatusError;
+        }
+    }
+    return StatusOK;
+}
+#endif
+
 Status no_variables(ModelInstance *instance, const char *function, size_t n) {
     if (n == 0) return StatusOK;
     log_message(&instance->host, StatusError, "logStatusError",

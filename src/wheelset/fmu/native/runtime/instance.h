@@ -41,6 +41,13 @@ Status get_reals(ModelInstance *instance, const char *function, const ValueRefer
 Status set_reals(ModelInstance *instance, const char *function, const ValueReference vr[],
                  size_t n, const double value[]);
 Status no_variables(ModelInstance *instance, const char *function, size_t n);
+#if HAS_INTEGERS
+Status get_integers(ModelInstance *instance, const char *function, const ValueReference vr[],
+                    size_t n, int value[]);
+/* All or nothing, as set_reals. */
+Status set_integers(ModelInstance *instance, const char *function, const ValueReference vr[],
+                    size_t n, const int value[]);
+#endif
 Status directional_derivatives(ModelInstance *instance, const char *function,
                                const ValueReference unknown[], size_t n_unknown,
                                const ValueReference known[], size_t n_known,

@@ -29,15 +29,8 @@
 /* Worst relative error of a speed table against the exact step, checked on every table. */
 #define TABLE_TOLERANCE 1e-12
 
-typedef enum {
-    StartAndEnd = 1 << 0,
-    Instantiated = 1 << 1,
-    InitializationMode = 1 << 2,
-    EventMode = 1 << 3,
-    ContinuousTimeMode = 1 << 4,
-    StepComplete = 1 << 5,
-    Terminated = 1 << 6,
-} ModelState;
+/* The wheelset has Real variables only (the layer refuses Integer ones). */
+#define HAS_INTEGERS 0
 
 /* What a saved FMU state holds: every value that defines the instance's future. */
 typedef struct {
