@@ -40,7 +40,7 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 
 from wheelset.reduction import statespace  # noqa: E402
-from wheelset.fe.assembly import SUPPORTS  # noqa: E402
+from wheelset.fe.assembly import SUPPORTS, assemble  # noqa: E402
 from wheelset.commandline import add_quiet, error, reported  # noqa: E402
 from wheelset.fileio import atomic_path, write_text  # noqa: E402
 from wheelset.fmu import (BACKENDS, build, default_step, euler_limit,  # noqa: E402
@@ -157,7 +157,11 @@ def build_and_validate(args, stage: Stages) -> int:
         with atomic_path(out / f"{name}_fmu_model.npz") as tmp_npz:
             statespace.save(reduced, tmp_npz)
         stage("validating the FMU in the time domain against the full model")
-        report = validate(str(candidate), model, reduced)
+        matrices = None
+        if args.contact == "linear":  # the full model stands on the same contact
+            matrices = embedded_contact.full_matrices(
+                model, assemble(model, supports="free"), laws)
+        report = validate(str(candidate), model, reduced, matrices=matrices)
         stem = f"{name}_fmu_validation"
         figures = {
             "Identified and FE poles": plots.pole_map(report, out / f"{stem}_poles.png").name,

@@ -4,10 +4,13 @@ cut at the suspension (the contact inside the native wheelset FMU), each at its 
 
     python benchmarks/closed_loop.py [systems/closed_loop.toml] [--step H]
                                      [--suspension-step H] [--time T]
-                                     [--backend pythonfmu|native ...] [--cut contact|suspension ...]
+                                     [--backend pythonfmu|native ...]
+                                     [--components pythonfmu|native ...]
+                                     [--cut contact|suspension ...]
 
 For each case the package is built (free wheelset FMU of that backend, with its contact
-inside when cut at the suspension; the component FMUs; the SSP), then run in a fresh
+inside when cut at the suspension; the component FMUs, pythonfmu or native; the SSP),
+then run in a fresh
 process for ``--time`` simulated seconds (default 0.2) with the description's rail; the
 figure printed is the wall time scaled to one simulated second and the real-time factor,
 with the steps per second, the contact forces' largest difference from the monolithic
@@ -57,18 +60,20 @@ def backends() -> list[str]:
     return found
 
 
-def build(desc, backend: str, out: Path, step: float) -> Path:
-    """The package of ``desc`` (its cut) with the wheelset FMU of ``backend`` (native:
-    Linux binary only), its default step (speed table) the run's step."""
+def build(desc, backend: str, components: str, out: Path, step: float) -> Path:
+    """The package of ``desc`` (its cut) with the wheelset FMU of ``backend`` and
+    ``components`` component FMUs (native ones: Linux binaries only), the wheelset's
+    default step (speed table) the run's step."""
     from wheelset.vehicle import system
 
     inside = desc.cut == "suspension"
-    tag = f"{backend}_{desc.cut}"
+    tag = f"{backend}_{components}_{desc.cut}"
     wheelset = system.build_wheelset_fmu(desc.model, out / f"ru1sh_free_{tag}.fmu",
                                          backend, platforms=("linux64",), step=step,
                                          contacts=desc.contacts if inside else None)
     return system.build_ssp(dataclasses.replace(desc, step=step),
-                            out / f"closed_loop_{tag}.ssp", wheelset, out / tag)
+                            out / f"closed_loop_{tag}.ssp", wheelset, out / tag,
+                            components=components, platforms=("linux64",))
 
 
 def child(job_file: str) -> int:
@@ -128,6 +133,8 @@ def main() -> int:
     parser.add_argument("--backend", action="append", help="default: every available")
     parser.add_argument("--cut", action="append", choices=("contact", "suspension"),
                         help="default: both")
+    parser.add_argument("--components", action="append", choices=("pythonfmu", "native"),
+                        help="component FMUs (default: both)")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -143,25 +150,28 @@ def main() -> int:
     cases = []
     for cut in args.cut or ("contact", "suspension"):
         for backend in (args.backend or backends()):
-            if cut == "suspension" and backend != "native":
-                continue  # the contact inside is native only
-            cases.append((cut, backend))
+            for components in args.components or ("pythonfmu", "native"):
+                if cut == "suspension" and backend != "native":
+                    continue  # the contact inside is native only
+                if backend == "pythonfmu" and components == "native":
+                    continue  # not a combination anyone needs
+                cases.append((cut, backend, components))
     with tempfile.TemporaryDirectory(prefix="wheelset_bench_") as tmp:
         work = Path(tmp)
-        for cut, backend in cases:
+        for cut, backend, components in cases:
             step = args.step if cut == "contact" else args.suspension_step
             desc = dataclasses.replace(base, cut=cut, step=step, stop_time=args.time)
-            ssp = build(desc, backend, work, step)
-            out = work / f"history_{backend}_{cut}.npy"
+            ssp = build(desc, backend, components, work, step)
+            out = work / f"history_{backend}_{components}_{cut}.npy"
             result = run_child(dict(description=args.description, ssp=str(ssp), step=step,
                                     time=args.time, out=str(out), cut=cut), work)
             error = contact_force_error(desc, result["names"], np.load(out), step, args.time)
             per_second = result["wall"] / args.time
-            fmus = 3 + 2 * (cut == "contact") + 2 * (cut == "suspension")
-            print(f"  cut at the {cut:10s} {backend:9s} step {step:g} s: {per_second:8.2f} s "
+            print(f"  cut at the {cut:10s} wheelset {backend:9s} components {components:9s} "
+                  f"step {step:g} s: {per_second:8.3f} s "
                   f"wall per simulated second (real-time factor {1 / per_second:.3g}; "
                   f"{result['steps'] / result['wall']:,.0f} steps/s, "
-                  f"{1e3 * result['wall'] / result['steps']:.3f} ms a step, {fmus} FMUs); "
+                  f"{1e3 * result['wall'] / result['steps']:.3f} ms a step, 5 FMUs); "
                   f"contact forces within {100 * error:.1f} % of the monolithic loop")
     times = args.step * np.arange(int(round(args.time / args.step)) + 1)
     start = time.perf_counter()

@@ -35,7 +35,9 @@ class StepWork(ctypes.Structure):
 
 class SpeedAffine(ctypes.Structure):
     _fields_ = [("n", ctypes.c_int), ("m", ctypes.c_int), ("A0", DOUBLES), ("A1", DOUBLES),
-                ("B", DOUBLES)]
+                ("B", DOUBLES), ("n_ramps", ctypes.c_int),
+                ("ramp_position", ctypes.POINTER(ctypes.c_int)),
+                ("ramp_rate", ctypes.POINTER(ctypes.c_int))]
 
 
 class CTable(ctypes.Structure):
@@ -116,7 +118,8 @@ def test_the_chebyshev_weights_are_cosines(runtime):
 
 
 def test_the_exact_step_is_the_augmented_exponential(runtime):
-    """``zoh``: ``[Ad | Bd]`` at a negative and a positive speed against scipy."""
+    """``zoh``: ``[Ad | Bd]`` at a negative and a positive speed against scipy, and with
+    a ramped input (the rate's column differs from the held one's)."""
     rng = np.random.default_rng(5)
     n, m = 8, 3
     A0 = oscillators(n // 2, rng)
@@ -138,6 +141,25 @@ def test_the_exact_step_is_the_augmented_exponential(runtime):
         expected = sla.expm(big)[:n]
         # As for the exponential alone (||big|| ~ 2): round-off.
         np.testing.assert_allclose(phi, expected, rtol=0, atol=1e-13 * np.abs(expected).max())
+    # input 0 ramping with input 2 over the step (a rail position with its rate): the
+    # exponential of [[A, B], [0, N]] h, N[0, 2] = 1
+    position, rate = np.array([0], dtype=np.intc), np.array([2], dtype=np.intc)
+    system.n_ramps = 1
+    system.ramp_position = position.ctypes.data_as(P(ctypes.c_int))
+    system.ramp_rate = rate.ctypes.data_as(P(ctypes.c_int))
+    phi = np.empty((n, n + m))
+    assert runtime.zoh(ctypes.byref(system), 300.0, h, pointer(phi), ctypes.byref(work)) == 0
+    big = np.zeros((n + m, n + m))
+    big[:n, :n], big[:n, n:] = (A0 + 300.0 * A1) * h, B * h
+    big[n + 0, n + 2] = h
+    expected = sla.expm(big)[:n]
+    np.testing.assert_allclose(phi, expected, rtol=0, atol=1e-13 * np.abs(expected).max())
+    held = sla.expm(np.block([[big[:n, :n], big[:n, n:]], [np.zeros((m, n + m))]]))[:n]
+    # the ramp's share of the rate's column, h Gamma_1 B_0 (measured 1.4e-4 of it), is far
+    # above the tolerance above (a thousand times at least): the check sees a held input
+    column = np.abs(expected[:, n + 2]).max()
+    assert np.abs(held[:, n + 2] - expected[:, n + 2]).max() > 1e-5 * column
+    assert 1e-5 * column > 1e3 * 1e-13 * np.abs(expected).max()
 
 
 def test_the_table_sum_over_its_whole_speed_range(runtime):

@@ -297,3 +297,22 @@ def test_cut_is_validated():
     with pytest.raises(system.SystemDescriptionError, match="cut: 'suspension'"):
         system.parse_description(data)
     assert track  # the laws the components share
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--contact", "linear"], "needs --supports free"),
+    (["--supports", "free", "--contact", "linear", "--backend", "pythonfmu"],
+     "only the native backend"),
+    (["--supports", "free", "--contact", "linear", "--system", "systems/hunting.toml"],
+     "contact_model 'rolling'")])
+def test_build_fmu_contact_refusals(argv, message, tmp_path):
+    """``build_fmu.py --contact linear`` refuses, before any work and with exit status
+    2, what it cannot build: the ground variant, the pythonfmu backend, a system file
+    of the rolling contact."""
+    from terminal import redirected
+
+    done = redirected(["build_fmu.py", str(ROOT / "models" / "ru1sh_wheelset.toml"), *argv,
+                       "-o", str(tmp_path / "x.fmu")], ROOT)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert message in done.stderr
+    assert not (tmp_path / "x.fmu").exists()

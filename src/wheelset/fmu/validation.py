@@ -291,19 +291,19 @@ def match_poles(fe: np.ndarray, kinds, fit: IdentifiedPoles, excitation: np.ndar
 @limited_blas
 def validate(fmu_path: str, model: Model, reduced: ReducedModel,
              options: ValidationOptions = ValidationOptions(),
-             speeds: tuple[float, ...] | None = None) -> ValidationReport:
-    """Simulate, identify and compare at every validation speed (see the module doc)."""
+             speeds: tuple[float, ...] | None = None, matrices=None) -> ValidationReport:
+    """Simulate, identify and compare at every validation speed (see the module doc).
+
+    ``matrices``: the full model's assembled matrices, default ``model``'s with the
+    reduced model's supports (a wheelset standing on its contact passes them with the
+    contact, :func:`wheelset.vehicle.embedded_contact.full_matrices`)."""
     band = float(reduced.metadata["fmax_hz"])
     nyquist = 0.5 / options.sample_interval
     if nyquist <= band:
         raise ValueError(f"sample_interval: Nyquist frequency {nyquist:g} Hz is not above "
                          f"the reduction band {band:g} Hz")
-    matrices = assemble(model, supports=reduced.metadata.get("supports", "ground"))
-    from ..vehicle import embedded_contact
-
-    laws = embedded_contact.laws_from_metadata(reduced)
-    if laws:  # the wheelset stands on its contact: so does the full model
-        matrices = embedded_contact.full_matrices(model, matrices, laws)
+    if matrices is None:
+        matrices = assemble(model, supports=reduced.metadata.get("supports", "ground"))
     results = []
     for speed in validation_speeds(reduced) if speeds is None else speeds:
         time, outputs = simulate(fmu_path, reduced, speed, options)

@@ -186,12 +186,6 @@ def with_contact(reduced: ReducedModel, laws: dict) -> ReducedModel:
     return dataclasses.replace(model, A0=A0, A1=A1)
 
 
-def laws_from_metadata(reduced: ReducedModel) -> dict:
-    """The contact laws a :func:`with_contact` model records (empty for none)."""
-    return {w: track.SpringDamper(tuple(v["stiffness"]), tuple(v["damping"]))
-            for w, v in (reduced.metadata.get("contact") or {}).items()}
-
-
 def laws_from_system(path, model: Model) -> dict:
     """The contact laws of the system file ``path`` (its ``[contact]`` tables), for the
     wheels of ``model``.
