@@ -12,8 +12,10 @@ For each case the package is built (free wheelset FMU of that backend, with its 
 inside when cut at the suspension; the component FMUs, pythonfmu or native; the SSP),
 then run in a fresh
 process for ``--time`` simulated seconds (default 0.2) with the description's rail; the
-figure printed is the wall time scaled to one simulated second and the real-time factor,
-with the steps per second, the contact forces' largest difference from the monolithic
+figure printed is the wall time scaled to one simulated second and the real-time factor
+(each step's outputs read from Python, as ``wheelset system run`` records them; and
+libcosim's own loop, ``simulate_until`` with its time-series observer on the contact
+forces, as a co-simulation that records in C runs), with the steps per second, the contact forces' largest difference from the monolithic
 loop on the same samples (relative to each force's peak), and the time of the monolithic
 finite-element reference (numpy, exact), for scale.  Steps: 1e-5 s cut at the contact
 (the description's, 3 % contact forces), 1e-4 s at the suspension (2 % over 0.02 s,
@@ -83,12 +85,42 @@ def child(job_file: str) -> int:
     job = json.loads(Path(job_file).read_text())
     desc = dataclasses.replace(system.load_description(job["description"]),
                                step=job["step"], stop_time=job["time"], cut=job["cut"])
+    if job.get("series"):
+        return series(job, desc)
     start = time.perf_counter()
     history = system.run_libcosim(job["ssp"], desc)
     wall = time.perf_counter() - start
     np.save(job["out"], history.values)
     print("RESULT " + json.dumps(dict(wall=wall, steps=len(history.time),
                                       names=list(history.names))))
+    return 0
+
+
+def series(job, desc) -> int:
+    """libcosim at its own speed: ``simulate_until`` the end, the contact forces recorded
+    by its time-series observer (no Python between steps); the wall time as JSON."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    from wheelset.vehicle import system
+
+    log_output_level(CosimLogLevel.ERROR)
+    ns = int(round(desc.step * system.NANOSECONDS))
+    steps = int(round(desc.stop_time / desc.step))
+    with tempfile.TemporaryDirectory(prefix="wheelset_bench_ssp_") as tmp:
+        execution, index, refs = system.libcosim_execution(
+            system.extracted(job["ssp"], tmp), desc, ns)
+        observer = CosimObserver.create_time_series(buffer_size=steps + 10)
+        execution.add_observer(observer)
+        for element, names in system.recorded_outputs(desc).items():
+            for name, ref in zip(names, refs[element]):
+                if name.startswith(("F_rail_", "F_y", "F_z")):
+                    observer.start_time_series(index[element], ref, CosimVariableType.REAL)
+        start = time.perf_counter()
+        execution.simulate_until(steps * ns)
+        wall = time.perf_counter() - start
+    print("RESULT " + json.dumps(dict(wall=wall, steps=steps)))
     return 0
 
 
@@ -166,13 +198,18 @@ def main() -> int:
             result = run_child(dict(description=args.description, ssp=str(ssp), step=step,
                                     time=args.time, out=str(out), cut=cut), work)
             error = contact_force_error(desc, result["names"], np.load(out), step, args.time)
+            fast = run_child(dict(description=args.description, ssp=str(ssp), step=step,
+                                  time=args.time, cut=cut, series=True), work)
             per_second = result["wall"] / args.time
             print(f"  cut at the {cut:10s} wheelset {backend:9s} components {components:9s} "
                   f"step {step:g} s: {per_second:8.3f} s "
                   f"wall per simulated second (real-time factor {1 / per_second:.3g}; "
                   f"{result['steps'] / result['wall']:,.0f} steps/s, "
                   f"{1e3 * result['wall'] / result['steps']:.3f} ms a step, 5 FMUs); "
-                  f"contact forces within {100 * error:.1f} % of the monolithic loop")
+                  f"contact forces within {100 * error:.1f} % of the monolithic loop; "
+                  f"libcosim's own loop (simulate_until, time-series observer): "
+                  f"{fast['wall'] / args.time:.3f} s per simulated second, real-time factor "
+                  f"{args.time / fast['wall']:.3g}")
     times = args.step * np.arange(int(round(args.time / args.step)) + 1)
     start = time.perf_counter()
     system.monolithic_history(dataclasses.replace(base, step=args.step), times[1:])

@@ -13,8 +13,8 @@ from .description import (CONTACT_MODELS, INTEGER_KEYS, RAIL_CONNECTORS, WHEELSE
                           parameter_bindings, parse_description, rail_element,
                           recorded_outputs, rolling_geometry, suspension_element)
 from .monolithic import hunting_reference, monolithic_history
-from .run import (LATERAL, NANOSECONDS, YAW, History, extracted, run_fmpy, run_libcosim,
-                  wheelset_motion, write_csv)
+from .run import (LATERAL, NANOSECONDS, YAW, History, extracted, libcosim_execution,
+                  run_fmpy, run_libcosim, wheelset_motion, write_csv)
 from .ssp import (BACKENDS, COMPONENT_BACKENDS, NS, SSD, build_component_fmu, build_ssp,
                   build_wheelset_fmu, component_fmu_name, fmu_folder, reduced_model_of,
                   ssd_xml)
@@ -23,7 +23,7 @@ __all__ = ["BACKENDS", "COMPONENT_BACKENDS", "CONTACT_MODELS", "History", "INTEG
            "NANOSECONDS", "NS", "RAIL_CONNECTORS", "RollingGeometry", "SSD", "SystemDescription",
            "SystemDescriptionError", "WHEELSET", "YAW", "build_component_fmu", "build_ssp",
            "build_wheelset_fmu", "component_fmu_name",
-           "connections", "contact_element", "elements", "extracted", "fmu_folder", "hunting_reference",
+           "connections", "contact_element", "elements", "extracted", "fmu_folder", "libcosim_execution", "hunting_reference",
            "load_description",
            "monolithic_history", "parameter_bindings", "parse_description",
            "rail_element", "recorded_outputs", "reduced_model_of", "rolling_geometry", "run_fmpy",

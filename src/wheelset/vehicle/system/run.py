@@ -68,7 +68,6 @@ def run_libcosim(ssp: str | Path, desc: SystemDescription, step: float | None = 
 
     Run it in a process that ends with :func:`~.run_then_exit` (pythonfmu).
     """
-    from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
@@ -80,24 +79,8 @@ def run_libcosim(ssp: str | Path, desc: SystemDescription, step: float | None = 
         raise ValueError(f"step {step!r} s: libcosim counts whole nanoseconds")
     log_output_level(CosimLogLevel.ERROR)
     with tempfile.TemporaryDirectory(prefix="wheelset_ssp_") as tmp:
-        ssd = extracted(ssp, tmp)
-        execution = CosimExecution.from_ssp_file(str(ssd.parent), step_size=ns)
-        index = {s.name.decode(): s.index for s in execution.slave_infos()}
+        execution, index, refs = libcosim_execution(extracted(ssp, tmp), desc, ns)
         recorded = recorded_outputs(desc)
-        refs = {}
-        for element in recorded:
-            table = {v.name.decode(): v.reference for v in execution.slave_variables(index[element])}
-            refs[element] = [table[n] for n in recorded[element]]
-        for element, values in parameter_bindings(desc).items():
-            variables = {v.name.decode(): v.reference
-                         for v in execution.slave_variables(index[element])}
-            for name, value in values.items():
-                if name in INTEGER_KEYS:
-                    execution.integer_initial_value(index[element], variables[name],
-                                                    int(value))
-                else:
-                    execution.real_initial_value(index[element], variables[name],
-                                                 float(value))
         observer = CosimObserver.create_last_value()
         execution.add_observer(observer)
         rows = []
@@ -114,6 +97,30 @@ def run_libcosim(ssp: str | Path, desc: SystemDescription, step: float | None = 
         names = tuple(f"{e}.{n}" for e in recorded for n in recorded[e])
     time = step * np.arange(1, steps + 1)
     return History(time, names, np.array(rows))
+
+
+def libcosim_execution(ssd: Path, desc: SystemDescription, step_ns: int):
+    """``(execution, index, refs)``: libcosim's execution of the extracted package
+    ``ssd`` at the step ``step_ns`` [ns] with ``desc``'s parameters set as initial
+    values, each element's slave index, and the value references of each element's
+    recorded outputs (:func:`~.recorded_outputs`)."""
+    from libcosimpy.CosimExecution import CosimExecution
+
+    execution = CosimExecution.from_ssp_file(str(ssd.parent), step_size=step_ns)
+    index = {s.name.decode(): s.index for s in execution.slave_infos()}
+    refs = {}
+    for element, names in recorded_outputs(desc).items():
+        table = {v.name.decode(): v.reference for v in execution.slave_variables(index[element])}
+        refs[element] = [table[n] for n in names]
+    for element, values in parameter_bindings(desc).items():
+        variables = {v.name.decode(): v.reference
+                     for v in execution.slave_variables(index[element])}
+        for name, value in values.items():
+            if name in INTEGER_KEYS:
+                execution.integer_initial_value(index[element], variables[name], int(value))
+            else:
+                execution.real_initial_value(index[element], variables[name], float(value))
+    return execution, index, refs
 
 
 def run_fmpy(ssp: str | Path, desc: SystemDescription, step: float | None = None,
