@@ -1,5 +1,6 @@
-"""The native component FMUs (C, no Python at run time): the primary suspension and the
-wheel-rail contact against the Python laws they replace (wheelset.vehicle.track),
+"""The native component FMUs (C, no Python at run time): the primary suspension, the
+wheel-rail contact and the rolling contact against the Python laws they replace
+(wheelset.vehicle.track),
 output by output; their model descriptions against the pythonfmu FMUs'; their
 refusals; and the closed loop cut at the contact with native components run by
 libcosim against the discrete-time system it implies.
@@ -106,6 +107,51 @@ def test_native_suspension_is_the_python_law(native):
         err = relative(result[f"F_{axis}"], expected[:, i])
         print(f"F_{axis}: {err:.1e}")
         assert err < 1e-12
+
+
+def test_native_rolling_contact_is_the_python_law(native, tmp_path):
+    """Issue check: the native rolling contact's six loads equal the Python law
+    (track.rolling_contact_force) to 1e-12 of each load's largest value, over random
+    motions of the wheel at three forward speeds, with every creep coefficient, the
+    gravitational terms and the right wheel's side.  A dozen flops on the same doubles:
+    round-off 1e-15."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    params = dict(conicity=0.15, contact_angle=0.3, longitudinal_creep=9e6,
+                  lateral_creep=8e6, spin_creep=2e3, spin_moment_creep=40.0,
+                  normal_stiffness=1.2e9, axle_load=2e5, yaw_gravitational_stiffness=5e3,
+                  side=-1.0, contact_offset=0.07, rolling_radius=0.46, semi_distance=0.75)
+    from fmu_runner import _fmi2_callbacks
+
+    md = read_model_description(str(native["rolling_contact"]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipped = extract(str(native["rolling_contact"]), unzipdir=tmp_path)
+    rng = np.random.default_rng(4)
+    p = track.RollingContactParameters(**params)
+    got, expected, messages = [], [], []
+    for omega in (-50.0, -350.0, -700.0):
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                          modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName=f"rolling at {omega}")
+        slave.instantiate(callbacks=_fmi2_callbacks(messages, slave))
+        slave.setReal([vr[k] for k in params], list(params.values()))
+        slave.setReal([vr["omega"]], [omega])
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        for _ in range(20):
+            u = rng.standard_normal(len(track.ROLLING_INPUTS)) * [0.1, 0.1, 1e-3, 1e-4,
+                                                                  1e-3, 1e-3, 0.1, 1.0]
+            slave.setReal([vr[n] for n in track.ROLLING_INPUTS], list(u))
+            slave.doStep(0.0, 1e-4)
+            got.append(slave.getReal([vr[n] for n in track.ROLLING_OUTPUTS]))
+            expected.append(track.rolling_contact_force(p, omega, *u))
+        slave.terminate()
+        slave.freeInstance()
+    got, expected = np.array(got), np.array(expected)
+    errors = np.abs(got - expected).max(axis=0) / np.abs(expected).max(axis=0)
+    print("\n" + ", ".join(f"{n}: {e:.1e}" for n, e in zip(track.ROLLING_OUTPUTS, errors)))
+    assert errors.max() < 1e-12
 
 
 @pytest.mark.parametrize("kind", sorted(NATIVE_KINDS))
@@ -216,3 +262,34 @@ def test_contact_cut_with_native_components_is_its_implied_system(tmp_path,
     worst = max(relative(history[name][:n], implied[name][:n]) for name in implied.names)
     print(f"\nlargest difference from the implied system {worst:.2e}")
     assert worst < 1e-9
+
+
+def test_hunting_package_with_native_components_is_the_pythonfmu_one(tmp_path,
+                                                                     native_free_fmu):  # noqa: F811
+    """The hunting system (rolling contacts) as ``wheelset system build`` builds it now,
+    every FMU native, run by libcosim: every recorded output equals the run of the same
+    package with the pythonfmu components (the laws they both implement) to 1e-10 of
+    its peak (the same arithmetic in another order; measured 0)."""
+    import shutil
+
+    hunting = ROOT / "systems" / "hunting.toml"
+    desc = dataclasses.replace(system.load_description(hunting), stop_time=0.01)
+    fmu = Path(shutil.copy2(native_free_fmu, tmp_path / "ru1sh_free.fmu"))
+    histories = {}
+    for components in ("native", "pythonfmu"):
+        folder = tmp_path / components
+        ssp = system.build_ssp(desc, folder / "hunting.ssp", fmu, folder,
+                               components=components, platforms=("linux64",))
+        result = run_scenario(dict(scenario="libcosim", description=str(hunting), ssp=str(ssp),
+                                   step=desc.step, stop_time=desc.stop_time),
+                              folder, timeout=600.0, runner=SYSTEM_RUNNER)
+        histories[components] = History(result["time"], tuple(str(n) for n in result["names"]),
+                                        result["values"])
+    with zipfile.ZipFile(tmp_path / "native" / "hunting.ssp") as z:
+        assert "resources/rolling_contact_native.fmu" in z.namelist()
+    native, reference = histories["native"], histories["pythonfmu"]
+    assert native.names == reference.names
+    worst = max(relative(native[n], reference[n]) for n in reference.names
+                if np.abs(reference[n]).max() > 0)
+    print(f"\nlargest difference native vs pythonfmu components {worst:.1e}")
+    assert worst < 1e-10

@@ -81,7 +81,7 @@ STUDY_STEPS = {"contact": (4e-5, 2e-5, 1e-5, 5e-6, 2.5e-6),
 def add_components(parser) -> None:
     parser.add_argument("--components", choices=system.COMPONENT_BACKENDS, default="native",
                         help="component FMUs when the package is built: native (C, "
-                             "default; the rolling contact stays pythonfmu) or pythonfmu")
+                             "default) or pythonfmu")
 
 
 def add_cut(parser) -> None:

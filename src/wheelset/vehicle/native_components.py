@@ -1,8 +1,9 @@
-"""Native component FMUs: the primary suspension and the wheel-rail contact in C, under
-the generic FMI 2.0 layer of the wheelset FMU (no Python at run time).
+"""Native component FMUs: the primary suspension, the wheel-rail contact and the rolling
+contact in C, under the generic FMI 2.0 layer of the wheelset FMU (no Python at run
+time).
 
 Each component has its own small C model (``runtime/components/suspension.c``,
-``contact.c``, with ``rail.c`` for the rail: numpy's generator rewritten, so a seed
+``contact.c``, ``rolling_contact.c``, with ``rail.c`` for the rail: numpy's generator rewritten, so a seed
 gives the Python law's rail to the bit) over the shared component model
 (``component.c``, shipped as the FMU's ``model.h``), and its own generated header,
 ``component_data.h``: the variables of the pythonfmu FMU of the same component, taken
@@ -32,7 +33,8 @@ from ..fmu.native.build import (RUNTIME, TARGETS, NativeOptions, compile_binarie
                                 fmi_header_folder, FMI_HEADERS)
 
 #: Kinds with a native model, and the C file of each.
-NATIVE_KINDS = {"suspension": "suspension.c", "contact": "contact.c"}
+NATIVE_KINDS = {"suspension": "suspension.c", "contact": "contact.c",
+                "rolling_contact": "rolling_contact.c"}
 #: The component runtime (``runtime/components/``) and the shared files of the runtime.
 SHARED_SOURCES = ("fmi2Functions.c", "instance.c", "host.c")
 SHARED_HEADERS = ("instance.h", "host.h")

@@ -1,7 +1,7 @@
 """The closed loop's SSP 1.0 package: its FMUs and ``SystemStructure.ssd``.
 
 The component FMUs are native (C) by default, pythonfmu on request
-(:data:`COMPONENT_BACKENDS`); the rolling contact is pythonfmu in either case.
+(:data:`COMPONENT_BACKENDS`).
 
 :func:`build_ssp` builds one wheel-rail contact FMU and one primary-suspension FMU type
 (:mod:`wheelset.vehicle.components`) and writes the package (``.ssp``:
@@ -160,8 +160,8 @@ def fmu_folder(package: str | Path) -> Path:
     return Path(package).with_suffix("")
 
 
-#: How the component FMUs are built: ``native`` (C, :mod:`~wheelset.vehicle.native_components`;
-#: the rolling contact has no native model and stays pythonfmu) or ``pythonfmu``.
+#: How the component FMUs are built: ``native`` (C,
+#: :mod:`~wheelset.vehicle.native_components`) or ``pythonfmu``.
 COMPONENT_BACKENDS = ("native", "pythonfmu")
 
 

@@ -59,7 +59,7 @@ Status model_get_real(ModelInstance *instance, ValueReference vr, double *value)
             *value = 0.0; /* no rail yet: the start */
             return StatusOK;
         }
-        component_outputs(instance);
+        if (component_outputs(instance) != StatusOK) return StatusError;
         instance->outputs_valid = true;
     }
     *value = instance->values.real[vr];

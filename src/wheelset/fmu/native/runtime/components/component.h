@@ -65,8 +65,9 @@ void model_check_speed(ModelInstance *instance);
 /* The component's hooks. */
 /* After initialization: check the parameters, precompute (instance->own). */
 Status component_start(ModelInstance *instance);
-/* Every output into values.real, from the inputs, parameters, time and travel. */
-void component_outputs(ModelInstance *instance);
+/* Every output into values.real, from the inputs, parameters, time and travel;
+ * StatusError (logged) where the law has no value (the rolling contact at rest). */
+Status component_outputs(ModelInstance *instance);
 /* Advance what the component integrates (the contact's travel) over h, inputs held. */
 void component_step(ModelInstance *instance, double h);
 /* Release instance->own. */

@@ -48,9 +48,9 @@ Status component_start(ModelInstance *instance) {
     return StatusOK;
 }
 
-void component_outputs(ModelInstance *instance) {
+Status component_outputs(ModelInstance *instance) {
     const Rail *rail = instance->own;
-    if (rail == NULL) return; /* not initialized: the starts */
+    if (rail == NULL) return StatusOK; /* not initialized: the starts */
     const double t = instance->values.time, s = instance->values.distance;
     const double T = REAL_OF(pulse_duration);
     const double V = -REAL_OF(omega) * REAL_OF(rolling_radius);
@@ -68,6 +68,7 @@ void component_outputs(ModelInstance *instance) {
                    REAL_OF(lateral_damping) * (REAL_OF(v_y) - rate_y);
     REAL_OF(F_z) = -REAL_OF(vertical_stiffness) * (REAL_OF(d_z) - r_z) -
                    REAL_OF(vertical_damping) * (REAL_OF(v_z) - rate_z);
+    return StatusOK;
 }
 
 void component_step(ModelInstance *instance, double h) {

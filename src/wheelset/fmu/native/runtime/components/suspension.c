@@ -29,7 +29,7 @@ Status component_start(ModelInstance *instance) {
     return StatusOK;
 }
 
-void component_outputs(ModelInstance *instance) {
+Status component_outputs(ModelInstance *instance) {
     const double t = instance->values.time, T = REAL_OF(pulse_duration);
     const double d[3] = {REAL_OF(d_x), REAL_OF(d_y), REAL_OF(d_z)};
     const double v[3] = {REAL_OF(v_x), REAL_OF(v_y), REAL_OF(v_z)};
@@ -42,6 +42,7 @@ void component_outputs(ModelInstance *instance) {
     REAL_OF(F_x) = F[0];
     REAL_OF(F_y) = F[1];
     REAL_OF(F_z) = F[2];
+    return StatusOK;
 }
 
 void component_step(ModelInstance *instance, double h) {
