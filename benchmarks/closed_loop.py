@@ -3,7 +3,7 @@ suspensions) in libcosim, cut at the contact with each wheelset backend availabl
 cut at the suspension (the contact inside the native wheelset FMU), each at its step.
 
     python benchmarks/closed_loop.py [systems/closed_loop.toml] [--step H]
-                                     [--suspension-step H] [--time T]
+                                     [--suspension-step H] [--time T] [--fmpy-time T]
                                      [--backend pythonfmu|native ...]
                                      [--components pythonfmu|native ...]
                                      [--cut contact|suspension ...]
@@ -15,7 +15,8 @@ process for ``--time`` simulated seconds (default 0.2) with the description's ra
 figure printed is the wall time scaled to one simulated second and the real-time factor
 (each step's outputs read from Python, as ``wheelset system run`` records them; and
 libcosim's own loop, ``simulate_until`` with its time-series observer on the contact
-forces, as a co-simulation that records in C runs), with the steps per second, the contact forces' largest difference from the monolithic
+forces, as a co-simulation that records in C runs; and fmpy's SSP simulation over
+``--fmpy-time``, default 0.02 s), with the steps per second, the contact forces' largest difference from the monolithic
 loop on the same samples (relative to each force's peak), and the time of the monolithic
 finite-element reference (numpy, exact), for scale.  Steps: 1e-5 s cut at the contact
 (the description's, 3 % contact forces), 1e-4 s at the suspension (2 % over 0.02 s,
@@ -87,6 +88,12 @@ def child(job_file: str) -> int:
                                step=job["step"], stop_time=job["time"], cut=job["cut"])
     if job.get("series"):
         return series(job, desc)
+    if job.get("fmpy"):
+        start = time.perf_counter()
+        history = system.run_fmpy(job["ssp"], desc)
+        wall = time.perf_counter() - start
+        print("RESULT " + json.dumps(dict(wall=wall, steps=len(history.time))))
+        return 0
     start = time.perf_counter()
     history = system.run_libcosim(job["ssp"], desc)
     wall = time.perf_counter() - start
@@ -162,6 +169,8 @@ def main() -> int:
     parser.add_argument("--suspension-step", type=float, default=SUSPENSION_STEP,
                         help="step cut at the suspension [s]")
     parser.add_argument("--time", type=float, default=0.2, help="simulated time [s]")
+    parser.add_argument("--fmpy-time", type=float, default=0.02,
+                        help="simulated time of the fmpy runs [s]")
     parser.add_argument("--backend", action="append", help="default: every available")
     parser.add_argument("--cut", action="append", choices=("contact", "suspension"),
                         help="default: both")
@@ -200,6 +209,8 @@ def main() -> int:
             error = contact_force_error(desc, result["names"], np.load(out), step, args.time)
             fast = run_child(dict(description=args.description, ssp=str(ssp), step=step,
                                   time=args.time, cut=cut, series=True), work)
+            in_fmpy = run_child(dict(description=args.description, ssp=str(ssp), step=step,
+                                     time=args.fmpy_time, cut=cut, fmpy=True), work)
             per_second = result["wall"] / args.time
             print(f"  cut at the {cut:10s} wheelset {backend:9s} components {components:9s} "
                   f"step {step:g} s: {per_second:8.3f} s "
@@ -209,7 +220,8 @@ def main() -> int:
                   f"contact forces within {100 * error:.1f} % of the monolithic loop; "
                   f"libcosim's own loop (simulate_until, time-series observer): "
                   f"{fast['wall'] / args.time:.3f} s per simulated second, real-time factor "
-                  f"{args.time / fast['wall']:.3g}")
+                  f"{args.time / fast['wall']:.3g}; fmpy's SSP simulation: "
+                  f"{in_fmpy['wall'] / args.fmpy_time:.2f} s per simulated second")
     times = args.step * np.arange(int(round(args.time / args.step)) + 1)
     start = time.perf_counter()
     system.monolithic_history(dataclasses.replace(base, step=args.step), times[1:])
