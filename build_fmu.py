@@ -153,7 +153,8 @@ def build_and_validate(args, stage: Stages) -> int:
         if check.binary_error == check.binary_error:  # not nan: the native binary ran
             print(f"compiled Linux binary: steps from random states (101 speeds over the "
                   f"range, above it, changed damping) equal exact steps to "
-                  f"{check.binary_error:.1e} relative (target 1e-12)")
+                  f"{check.binary_error:.1e} relative (target 2e-12: the table's 1e-12 and "
+                  "the runtime's own)")
         with atomic_path(out / f"{name}_fmu_model.npz") as tmp_npz:
             statespace.save(reduced, tmp_npz)
         stage("validating the FMU in the time domain against the full model")

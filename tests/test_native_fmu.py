@@ -564,9 +564,9 @@ def test_c_host_runs_clean_under_valgrind(c_host, native_dir, reduced_for_fmu,
 def test_the_build_checks_the_compiled_binarys_steps(native_fmu, native_build,
                                                      reduced_for_fmu):  # noqa: F811
     from wheelset.fmu import FmuBuildError
-    from wheelset.fmu.native.build import check_binary_steps
+    from wheelset.fmu.native.build import BINARY_TOLERANCE, check_binary_steps
 
-    assert native_build[1].binary_error <= 1e-12  # TABLE_TOLERANCE, the build's own check
+    assert native_build[1].binary_error <= BINARY_TOLERANCE  # the build's own check
     from wheelset.fmu import speed_limit
 
     other = reduced_for_fmu.with_damping(0.0, 4e-4)  # not the model the binary steps

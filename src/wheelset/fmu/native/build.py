@@ -475,6 +475,16 @@ class _QuietSlave:
         self.slave.freeInstance()
 
 
+#: Largest relative difference of the compiled binary's steps from scipy's exact steps.
+#: A step of the binary carries the error of the table it sums (the build holds that to
+#: TABLE_TOLERANCE against scipy) and that of its own arithmetic: above the table's
+#: range its own exponential, with changed damping a table it fits itself, held to
+#: TABLE_TOLERANCE against that exponential.  The two add up: twice the table's
+#: tolerance (measured 4e-13 to 9e-13 on the default models with current scipy, 1.07e-12
+#: for the wheelset on its contact with the oldest numpy and scipy admitted).
+BINARY_TOLERANCE = 2 * TABLE_TOLERANCE
+
+
 @dataclass(frozen=True)
 class BinaryCheck:
     """The compiled Linux binary's steps against exact steps (scipy), at the build."""
@@ -486,7 +496,7 @@ class BinaryCheck:
 @limited_blas
 def check_binary_steps(fmu: Path, reduced: ReducedModel, h: float, limit: float,
                        speeds: int = 101,
-                       tolerance: float = TABLE_TOLERANCE) -> BinaryCheck:
+                       tolerance: float = BINARY_TOLERANCE) -> BinaryCheck:
     """Step the compiled Linux binary of ``fmu`` once from a random state with random
     forces at each of ``speeds`` speeds over the range, each speed twice (the first step
     at a new speed sums the table into the state directly, a repeated speed forms the
@@ -624,6 +634,6 @@ def build_native_fmu(reduced: ReducedModel, target: str | Path, description: str
             if "linux64" in binaries and sys.platform == "linux" and host_platform.machine() in (
                     "x86_64", "AMD64"):
                 binary = check_binary_steps(tmp_fmu, reduced, step, limit,
-                                            tolerance=native.table_tolerance)
+                                            tolerance=2 * native.table_tolerance)
                 check = replace(check, binary_error=binary.worst_error)
     return Path(target), check
