@@ -110,7 +110,7 @@ def series(job, desc) -> int:
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
-    from wheelset.vehicle import system
+    from wheelset.vehicle import coupling_study, system
 
     log_output_level(CosimLogLevel.ERROR)
     ns = int(round(desc.step * system.NANOSECONDS))
@@ -120,9 +120,10 @@ def series(job, desc) -> int:
             system.extracted(job["ssp"], tmp), desc, ns)
         observer = CosimObserver.create_time_series(buffer_size=steps + 10)
         execution.add_observer(observer)
+        forces = coupling_study.COLUMN_GROUPS["contact forces"]
         for element, names in system.recorded_outputs(desc).items():
             for name, ref in zip(names, refs[element]):
-                if name.startswith(("F_rail_", "F_y", "F_z")):
+                if forces(f"{element}.{name}"):
                     observer.start_time_series(index[element], ref, CosimVariableType.REAL)
         start = time.perf_counter()
         execution.simulate_until(steps * ns)
@@ -144,20 +145,16 @@ def run_child(job: dict, work: Path) -> dict:
     return json.loads(lines[-1][len("RESULT "):])
 
 
-def contact_force_error(desc, names, values, step: float, time_: float) -> float:
+def contact_force_error(desc, names, values, step: float) -> float:
     """The contact forces' largest difference from the monolithic loop, relative to each
-    force's peak."""
-    from wheelset.vehicle import system
+    force's peak (the step study's ``contact forces``)."""
+    from wheelset.vehicle import coupling_study, system
 
     times = step * np.arange(1, values.shape[0] + 1)
+    run = system.History(times, tuple(names), values)
     reference = system.monolithic_history(dataclasses.replace(desc, step=step), times)
-    worst = 0.0
-    for name in reference.names:
-        if ".F_rail_" in name or (name.startswith("contact_") and ".F_" in name):
-            ref = reference[name]
-            got = values[:, list(names).index(name)]
-            worst = max(worst, float(np.abs(got - ref).max() / np.abs(ref).max()))
-    return worst
+    forces = coupling_study.COLUMN_GROUPS["contact forces"]
+    return coupling_study.difference(run, reference, list(filter(forces, reference.names)))
 
 
 def main() -> int:
@@ -206,7 +203,7 @@ def main() -> int:
             out = work / f"history_{backend}_{components}_{cut}.npy"
             result = run_child(dict(description=args.description, ssp=str(ssp), step=step,
                                     time=args.time, out=str(out), cut=cut), work)
-            error = contact_force_error(desc, result["names"], np.load(out), step, args.time)
+            error = contact_force_error(desc, result["names"], np.load(out), step)
             fast = run_child(dict(description=args.description, ssp=str(ssp), step=step,
                                   time=args.time, cut=cut, series=True), work)
             in_fmpy = run_child(dict(description=args.description, ssp=str(ssp), step=step,

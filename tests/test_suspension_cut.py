@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from fmu_helpers import SYSTEM_RUNNER, run_scenario
 
-from wheelset.vehicle import coupled, coupling_study, embedded_contact, system, track
+from wheelset.vehicle import coupled, coupling_study, embedded_contact, system
 from wheelset.vehicle.system import History
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,11 +62,13 @@ def cut_package(desc, tmp_path_factory):
     return dict(fmu=fmu, ssp=ssp, dir=folder)
 
 
-def contact_only_loop(desc, omega, **pulses) -> coupled.ClosedLoop:
+def contact_only_loop(desc, omega, pulses=None) -> coupled.ClosedLoop:
     """The full finite-element free wheelset on the description's contacts alone (no
-    suspension): the monolithic model of the FMU with its contact inside."""
+    suspension, no random rail; ``pulses``: wheel -> its rail pulse entries): the
+    monolithic model of the FMU with its contact inside."""
     contacts = {w: dataclasses.replace(p, spectrum_vertical=0.0, spectrum_lateral=0.0,
-                                       **pulses) for w, p in desc.contacts.items()}
+                                       **(pulses or {}).get(w, {}))
+                for w, p in desc.contacts.items()}
     return coupled.close_loop(coupled.free_wheelset(desc.model, omega),
                               coupled.Loop(contacts, {}, omega))
 
@@ -167,11 +169,7 @@ def test_contact_inside_fmu_pulse_response(cut_package, inside, desc):
     steps = np.array(steps)
     pulses = {w: dict(pulse_vertical=hz, pulse_lateral=hy, pulse_duration=T)
               for w, (hz, hy) in heights.items()}
-    closed = coupled.close_loop(
-        coupled.free_wheelset(desc.model, omega),
-        coupled.Loop({w: dataclasses.replace(p, spectrum_vertical=0.0, spectrum_lateral=0.0,
-                                             **pulses[w]) for w, p in desc.contacts.items()},
-                     {}, omega))
+    closed = contact_only_loop(desc, omega, pulses)
     y = coupled.response(closed, times)
     out = closed.system.output_names
     worst_exact = worst_full = 0.0
@@ -296,7 +294,6 @@ def test_cut_is_validated():
     data.update(cut="suspension", contact_model="rolling")
     with pytest.raises(system.SystemDescriptionError, match="cut: 'suspension'"):
         system.parse_description(data)
-    assert track  # the laws the components share
 
 
 @pytest.mark.parametrize("argv, message", [

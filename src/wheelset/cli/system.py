@@ -95,11 +95,9 @@ def described(args) -> system.SystemDescription:
     desc = system.load_description(args.description)
     cut = getattr(args, "cut", None)
     if cut in coupled.CUTS and cut != desc.cut:
-        if cut == "suspension" and desc.contact_model != "spring":
-            raise system.SystemDescriptionError(
-                f"{desc.source}: --cut suspension puts the contact inside the wheelset FMU, "
-                f"which has the spring contact only; contact_model is "
-                f"{desc.contact_model!r}")
+        problem = system.cut_problem(cut, desc.contact_model)
+        if problem:
+            raise system.SystemDescriptionError(f"{desc.source}: --cut {cut}: {problem}")
         desc = dataclasses.replace(desc, cut=cut)
     return desc
 
@@ -221,11 +219,10 @@ def run_study(args) -> int:
             study = coupling_study.stability_study(coupled.reduced_wheelset(reduced, omega),
                                                    dataclasses.replace(d.loop, omega=omega))
             point, axis = study.limiting
-            what = "contact" if cut == "contact" else "suspension"
             print(f"  omega = {omega:7.1f} rad/s: {study.bisection.step:.4g} s (unstable at "
                   f"{study.bisection.unstable_step:.4g} s), critical mode "
                   f"{study.critical_frequency:.1f} Hz; smallest delay limit 2c/(3k): the "
-                  f"{axis} {what} at {point}, {study.delay_limits[(point, axis)]:.3g} s "
+                  f"{axis} {cut} at {point}, {study.delay_limits[(point, axis)]:.3g} s "
                   f"(single mass of its apparent mass {study.masses[(point, axis)]:.0f} kg: "
                   f"{study.predictions[(point, axis)]:.3g} s)")
         steps = args.steps or STUDY_STEPS[cut]

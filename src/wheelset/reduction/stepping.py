@@ -66,7 +66,6 @@ def zoh(A: np.ndarray, B: np.ndarray, step: float,
     return e[:n, :n], e[:n, n:]
 
 
-
 def same_step(h: float, other: float, rtol: float = STEP_RELATIVE_TOLERANCE) -> bool:
     """True when two step sizes [s] (or speeds) agree to ``rtol`` relative."""
     return abs(h - other) <= rtol * max(abs(h), abs(other))

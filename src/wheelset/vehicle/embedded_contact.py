@@ -66,6 +66,10 @@ from ..reduction.statespace import ReducedModel, speed_affine
 AXES = (("y", 1), ("z", 2))
 
 
+#: Units of a wheel's rail inputs (:func:`rail_inputs`).
+RAIL_UNITS = ("m", "m", "m/s", "m/s")
+
+
 def rail_inputs(wheel: str) -> tuple[str, ...]:
     """The rail inputs of one wheel: positions, then rates."""
     return tuple([f"r_{wheel}_{a}" for a, _ in AXES] + [f"r_rate_{wheel}_{a}" for a, _ in AXES])
@@ -152,7 +156,7 @@ def with_contact(reduced: ReducedModel, laws: dict) -> ReducedModel:
             for a, i in AXES:
                 new_B.append(getattr(law, coefficient)[i] * force_columns[a])
         in_names += rail_inputs(wheel)
-        in_units += ["m", "m", "m/s", "m/s"]
+        in_units += RAIL_UNITS
         for j, (a, i) in enumerate(AXES):
             row = np.zeros(2 * k)
             row[:k] = -law.stiffness[i] * rows[a]
@@ -169,8 +173,7 @@ def with_contact(reduced: ReducedModel, laws: dict) -> ReducedModel:
     C = np.vstack([C, np.array(new_C)])
     metadata = dict(reduced.metadata)
     metadata["model_name"] = f"{metadata.get('model_name', 'wheelset')}_contact"
-    first = len(reduced.input_names)
-    metadata["input_ramps"] = [[first + 4 * w + j, first + 4 * w + 2 + j]
+    metadata["input_ramps"] = [[m0 + 4 * w + j, m0 + 4 * w + 2 + j]
                                for w in range(len(laws)) for j in range(len(AXES))]
     metadata["contact"] = {w: {"stiffness": list(law.stiffness), "damping": list(law.damping)}
                            for w, law in laws.items()}

@@ -29,8 +29,8 @@ from .. import __version__
 from ..exceptions import FmuBuildError
 from ..fileio import atomic_path
 from ..fmu.description import check_model_description, in_schema_order
-from ..fmu.native.build import (RUNTIME, TARGETS, NativeOptions, compile_binaries,
-                                fmi_header_folder, FMI_HEADERS)
+from ..fmu.native.build import (FMI_HEADERS, RUNTIME, NativeOptions, compile_binaries,
+                                fmi_header_folder)
 
 #: Kinds with a native model, and the C file of each.
 NATIVE_KINDS = {"suspension": "suspension.c", "contact": "contact.c",
@@ -187,5 +187,5 @@ def build_native_component(kind: str, target: str | Path, step: float = 1e-5,
     return Path(target)
 
 
-__all__ = ["NATIVE_KINDS", "TARGETS", "build_native_component", "c_files",
+__all__ = ["NATIVE_KINDS", "build_native_component", "c_files",
            "component_header", "native_description", "native_identifier"]

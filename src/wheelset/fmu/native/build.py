@@ -351,7 +351,8 @@ def model_description(reduced: ReducedModel, identifier: str, guid: str, step: f
         for name in c_sources(2):
             ET.SubElement(files, "File", name=name)
     entries = _entries(reduced, options)
-    _header_elements(root, step, options, 2, {e.values["unit"] for e in entries if "unit" in e.values})
+    _header_elements(root, step, options, 2,
+                     {e.values["unit"] for e in entries if "unit" in e.values})
     model_variables = ET.SubElement(root, "ModelVariables")
     index = {e.name: str(i + 1) for i, e in enumerate(entries)}
     for e in entries:
@@ -413,7 +414,8 @@ def _fmi3_description(reduced: ReducedModel, identifier: str, token: str, step: 
         providesIntermediateUpdate="false", mightReturnEarlyFromDoStep="false",
         canReturnEarlyAfterIntermediateUpdate="false", hasEventMode="false"))
     entries = _entries(reduced, options)
-    _header_elements(root, step, options, 3, {e.values["unit"] for e in entries if "unit" in e.values} | {"s"})
+    _header_elements(root, step, options, 3,
+                     {e.values["unit"] for e in entries if "unit" in e.values} | {"s"})
     model_variables = ET.SubElement(root, "ModelVariables")
     ET.SubElement(model_variables, "Float64", dict(
         name="time", valueReference=str(len(entries)), description="simulation time",
@@ -547,8 +549,6 @@ def _binary_step_error(slave, vr, model: ReducedModel, speed: float, parameters:
                        h: float, rng) -> float:
     """Worst relative error of two steps of the binary from one random state at
     ``speed``, each half of the state (coordinates, rates) against its largest entry."""
-    import scipy.linalg as sla
-
     n, m = model.n_states, model.n_inputs
     half = n // 2
     states = [vr[f"x[{i + 1}]"] for i in range(n)]
@@ -556,13 +556,8 @@ def _binary_step_error(slave, vr, model: ReducedModel, speed: float, parameters:
     x0 = rng.standard_normal(n) * np.repeat([1e-6, 1e-3], half)
     u0 = rng.standard_normal(m) * 1e4
     values = [float(speed), *u0, *parameters.values()]
-    big = np.zeros((n + m, n + m))
-    big[:n, :n], big[:n, n:] = model.A(speed) * h, model.B * h
-    ramps = model.input_ramps()
-    if ramps is not None:  # rail positions move with their rates over the step
-        big[n:, n:] = ramps * h
-    e = sla.expm(big)
-    expected = e[:n, :n] @ x0 + e[:n, n:] @ u0
+    Ad, Bd = model.discretize(speed, h)  # exact, with any ramped inputs
+    expected = Ad @ x0 + Bd @ u0
     worst = 0.0
     for _ in range(2):
         slave.set([vr[name] for name in names] + states, values + list(x0))

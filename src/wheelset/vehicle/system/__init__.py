@@ -11,7 +11,8 @@ from .description import (CONTACT_MODELS, INTEGER_KEYS, RAIL_CONNECTORS, WHEELSE
                           RollingGeometry, SystemDescription, SystemDescriptionError,
                           connections, contact_element, elements, load_description,
                           parameter_bindings, parse_description, rail_element,
-                          recorded_outputs, rolling_geometry, suspension_element)
+                          recorded_outputs, rolling_geometry, suspension_element,
+                          wheel_element, cut_problem)
 from .monolithic import hunting_reference, monolithic_history
 from .run import (LATERAL, NANOSECONDS, YAW, History, extracted, libcosim_execution,
                   run_fmpy, run_libcosim, wheelset_motion, write_csv)
@@ -19,12 +20,13 @@ from .ssp import (BACKENDS, COMPONENT_BACKENDS, NS, SSD, build_component_fmu, bu
                   build_wheelset_fmu, component_fmu_name, fmu_folder, reduced_model_of,
                   ssd_xml)
 
-__all__ = ["BACKENDS", "COMPONENT_BACKENDS", "CONTACT_MODELS", "History", "INTEGER_KEYS", "LATERAL",
-           "NANOSECONDS", "NS", "RAIL_CONNECTORS", "RollingGeometry", "SSD", "SystemDescription",
-           "SystemDescriptionError", "WHEELSET", "YAW", "build_component_fmu", "build_ssp",
-           "build_wheelset_fmu", "component_fmu_name",
-           "connections", "contact_element", "elements", "extracted", "fmu_folder", "libcosim_execution", "hunting_reference",
-           "load_description",
-           "monolithic_history", "parameter_bindings", "parse_description",
-           "rail_element", "recorded_outputs", "reduced_model_of", "rolling_geometry", "run_fmpy",
-           "run_libcosim", "ssd_xml", "suspension_element", "wheelset_motion", "write_csv"]
+__all__ = ["BACKENDS", "COMPONENT_BACKENDS", "CONTACT_MODELS", "History", "INTEGER_KEYS",
+           "LATERAL", "NANOSECONDS", "NS", "RAIL_CONNECTORS", "RollingGeometry", "SSD",
+           "SystemDescription", "SystemDescriptionError", "WHEELSET", "YAW",
+           "build_component_fmu", "build_ssp", "build_wheelset_fmu", "component_fmu_name",
+           "connections", "contact_element", "cut_problem", "elements", "extracted",
+           "fmu_folder", "hunting_reference", "libcosim_execution", "load_description",
+           "monolithic_history", "parameter_bindings", "parse_description", "rail_element",
+           "recorded_outputs", "reduced_model_of", "rolling_geometry", "run_fmpy",
+           "run_libcosim", "ssd_xml", "suspension_element", "wheel_element",
+           "wheelset_motion", "write_csv"]

@@ -130,6 +130,16 @@ class SystemDescription:
         return coupled.Loop(dict(self.contacts), dict(self.suspensions), self.omega, self.cut)
 
 
+def cut_problem(cut, contact_model: str) -> str | None:
+    """What is wrong with cutting a loop of ``contact_model`` at ``cut``, or None."""
+    if cut not in coupled.CUTS:
+        return f"expected one of {', '.join(coupled.CUTS)}, found {cut!r}"
+    if cut == "suspension" and contact_model != "spring":
+        return ("'suspension' puts the contact inside the wheelset FMU, which has the "
+                f"spring contact only; contact_model is {contact_model!r}")
+    return None
+
+
 def load_description(path: str | Path) -> SystemDescription:
     """Read and validate a system description file (TOML).
 
@@ -183,12 +193,10 @@ def parse_description(data: dict, *, source: str = "<memory>",
                         f"found {contact_model!r}")
         contact_model = "spring"
     cut = data.get("cut", "contact")
-    if cut not in coupled.CUTS:
-        problems.append(f"cut: expected one of {', '.join(coupled.CUTS)}, found {cut!r}")
+    problem = cut_problem(cut, contact_model)
+    if problem:
+        problems.append(f"cut: {problem}")
         cut = "contact"
-    elif cut == "suspension" and contact_model != "spring":
-        problems.append(f"cut: 'suspension' puts the contact inside the wheelset FMU, which "
-                        f"has the spring contact only; contact_model is {contact_model!r}")
     geometry = {}
     if contact_model == "rolling" and model is not None:
         if len(wheels) != 2 or len(bearings) != 2:
@@ -356,11 +364,16 @@ RAIL_CONNECTORS = (("r_y", "r_{wheel}_y"), ("r_z", "r_{wheel}_z"),
                    ("r_rate_y", "r_rate_{wheel}_y"), ("r_rate_z", "r_rate_{wheel}_z"))
 
 
+def wheel_element(desc: SystemDescription, wheel: str) -> str:
+    """The element under ``wheel``: its contact (cut at the contact) or its rail (cut at
+    the suspension)."""
+    return rail_element(wheel) if desc.cut == "suspension" else contact_element(wheel)
+
+
 def elements(desc: SystemDescription) -> list[str]:
-    """The system's elements: the wheelset, a contact (cut at the contact) or a rail
-    (cut at the suspension) per wheel, a suspension per journal."""
-    per_wheel = rail_element if desc.cut == "suspension" else contact_element
-    return ([WHEELSET] + [per_wheel(w) for w in desc.contacts]
+    """The system's elements: the wheelset, the element under each wheel
+    (:func:`wheel_element`), a suspension per journal."""
+    return ([WHEELSET] + [wheel_element(desc, w) for w in desc.contacts]
             + [suspension_element(b) for b in desc.suspensions])
 
 
@@ -410,9 +423,7 @@ def parameter_bindings(desc: SystemDescription) -> dict[str, dict[str, float | i
         values = {"omega": desc.omega, **dataclasses.asdict(params)}
         if desc.cut == "suspension":  # the contact component as the rail alone
             values.update({key: 0.0 for key in RAIL_ONLY_ZEROS})
-            bindings[rail_element(wheel)] = values
-        else:
-            bindings[contact_element(wheel)] = values
+        bindings[wheel_element(desc, wheel)] = values
     for bearing, params in desc.suspensions.items():
         bindings[suspension_element(bearing)] = dataclasses.asdict(params)
     return bindings

@@ -26,8 +26,8 @@ from ...fe.model import Model
 from ...fileio import atomic_path
 from ...fmu import BACKENDS as fmu_backends
 from .description import (CONTACT_MODELS, INTEGER_KEYS, WHEELSET, SystemDescription,
-                          connections, contact_element, elements, parameter_bindings,
-                          rail_element, recorded_outputs, suspension_element)
+                          connections, elements, parameter_bindings, recorded_outputs,
+                          suspension_element, wheel_element)
 
 SSD = "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -55,12 +55,10 @@ def connector_units(desc: SystemDescription) -> dict[str, dict[str, str]]:
     units = {WHEELSET: wheelset}
     if desc.cut == "suspension":  # the contact inside: its rail inputs, force outputs
         for wheel in desc.contacts:
-            wheelset.update({name: unit for name, unit in zip(
-                embedded_contact.rail_inputs(wheel), ("m", "m", "m/s", "m/s"))})
+            wheelset.update(zip(embedded_contact.rail_inputs(wheel),
+                                embedded_contact.RAIL_UNITS))
             wheelset.update({name: "N" for name in embedded_contact.force_outputs(wheel)})
-            units[rail_element(wheel)] = contact
-    else:
-        units.update({contact_element(w): contact for w in desc.contacts})
+    units.update({wheel_element(desc, w): contact for w in desc.contacts})
     units.update({suspension_element(b): COMPONENTS["suspension"].units
                   for b in desc.suspensions})
     return units
@@ -226,8 +224,7 @@ def build_ssp(desc: SystemDescription, target: str | Path, wheelset_fmu: str | P
                             components, platforms)
     wheelset_fmu = Path(wheelset_fmu)
     sources = {WHEELSET: f"resources/{wheelset_fmu.name}"}
-    per_wheel = rail_element if desc.cut == "suspension" else contact_element
-    sources.update({per_wheel(w): f"resources/{fmus['contact'].name}"
+    sources.update({wheel_element(desc, w): f"resources/{fmus['contact'].name}"
                     for w in desc.contacts})
     sources.update({suspension_element(b): f"resources/{fmus['suspension'].name}"
                     for b in desc.suspensions})
