@@ -2,7 +2,7 @@
 ``fmuCheck``, a third-party host; prebuilt at ``../shared/tools/fmuCheck.linux64``,
 see that folder's README): the wheelset FMU of both support variants, native and
 pythonfmu, and each component FMU (wheel-rail contact, rolling contact, primary
-suspension).
+suspension), native and pythonfmu.
 
 Each run reads its inputs from a CSV file (``-i``) and must be clean: the checker's
 report ``0 Warning(s)``, ``0 Error(s)``, no fatal error.  Co-Simulation (``-k cs``):
@@ -153,12 +153,16 @@ def free_native(native_free_fmu):  # noqa: F811
 
 
 @pytest.fixture(scope="module")
-def components(tmp_path_factory) -> dict[str, Path]:
-    from wheelset.vehicle.components import COMPONENTS, build_component
+def components(tmp_path_factory) -> dict[tuple[str, str], Path]:
+    """Every component FMU of both backends: ``(kind, backend) -> FMU``."""
+    from wheelset.vehicle.components import COMPONENTS
+    from wheelset.vehicle.system import build_component_fmu, component_fmu_name
 
     folder = tmp_path_factory.mktemp("components")
-    return {kind: build_component(kind, folder / f"{kind}.fmu", step=H)
-            for kind in COMPONENTS}
+    return {(kind, backend): build_component_fmu(
+                kind, folder / component_fmu_name(kind, backend), H, backend,
+                platforms=("linux64",))
+            for kind in COMPONENTS for backend in ("pythonfmu", "native")}
 
 
 def wheelset_fmu(request, which: str) -> Path:
@@ -181,10 +185,11 @@ def test_wheelset_fmu_co_simulation_is_clean_and_is_fmpys(checker, request, whic
     assert_same_as_fmpy(names, data, fmu, tmp_path)
 
 
+@pytest.mark.parametrize("backend", ["pythonfmu", "native"])
 @pytest.mark.parametrize("kind", ["contact", "rolling_contact", "suspension"])
 def test_component_fmu_co_simulation_is_clean_and_is_fmpys(checker, components, kind,
-                                                           tmp_path):
-    fmu = components[kind]
+                                                           backend, tmp_path):
+    fmu = components[(kind, backend)]
     names, data = run_checker(checker, fmu, "cs", H, STOP, tmp_path)
     assert_same_as_fmpy(names, data, fmu, tmp_path)
 
