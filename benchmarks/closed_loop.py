@@ -15,13 +15,22 @@ process for ``--time`` simulated seconds (default 0.2) with the description's ra
 figure printed is the wall time scaled to one simulated second and the real-time factor
 (each step's outputs read from Python, as ``wheelset system run`` records them; and
 libcosim's own loop, ``simulate_until`` with its time-series observer on the contact
-forces, as a co-simulation that records in C runs; and fmpy's SSP simulation over
-``--fmpy-time``, default 0.02 s), with the steps per second, the contact forces' largest difference from the monolithic
-loop on the same samples (relative to each force's peak), and the time of the monolithic
-finite-element reference (numpy, exact), for scale.  Steps: 1e-5 s cut at the contact
-(the description's, 3 % contact forces), 1e-4 s at the suspension (2 % over 0.02 s,
-docs/coupling.md).  Ratios within one run are the figures to compare (shared, noisy
-machines).
+forces, as a co-simulation that records in C runs; the same on one core; and fmpy's SSP
+simulation over ``--fmpy-time``, default 0.02 s), with the steps per second, the
+contact forces' largest difference from the monolithic loop on the same samples
+(relative to each force's peak), and the time of the monolithic finite-element
+reference (numpy, exact), for scale.  Steps: 1e-5 s cut at the contact (the
+description's, 3 % contact forces), 2e-4 s at the suspension (3 %, with its rails'
+chords and extrapolated suspension forces, docs/coupling.md).  Ratios within one run are
+the figures to compare (shared, noisy machines).
+
+One core: libcosim's fixed-step algorithm hands each FMU's step to a pool of worker
+threads, one fewer than the processors it sees, and its C interface (so libcosimpy)
+cannot choose their number.  On a one-core machine there is no worker and every FMU
+steps in the master's own thread.  The one-core run is that: its process bound to one
+processor, and libcosim made to see one (a preloaded ``get_nprocs`` returning 1, what
+libstdc++ asks on Linux, compiled here with the native build's ``zig cc``; left out
+elsewhere).
 """
 
 from __future__ import annotations
@@ -48,7 +57,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 #: The recommended communication step of each cut [s] (docs/coupling.md).
 RECOMMENDED_STEP = 1e-5
-SUSPENSION_STEP = 1e-4
+SUSPENSION_STEP = 2e-4
 
 
 def backends() -> list[str]:
@@ -84,6 +93,8 @@ def child(job_file: str) -> int:
     from wheelset.vehicle import system
 
     job = json.loads(Path(job_file).read_text())
+    if os.environ.get("WHEELSET_BENCH_ONE_CORE"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     desc = dataclasses.replace(system.load_description(job["description"]),
                                step=job["step"], stop_time=job["time"], cut=job["cut"])
     if job.get("series"):
@@ -132,11 +143,31 @@ def series(job, desc) -> int:
     return 0
 
 
-def run_child(job: dict, work: Path) -> dict:
+def one_processor_preload(work: Path) -> Path | None:
+    """A shared library whose ``get_nprocs`` returns 1 (what libstdc++'s
+    ``std::thread::hardware_concurrency`` asks on Linux), or None where it cannot be
+    built or used."""
+    if not (sys.platform.startswith("linux") and hasattr(os, "sched_setaffinity")):
+        return None
+    from wheelset.fmu.native.build import compiler
+
+    source, library = work / "one_processor.c", work / "libone_processor.so"
+    source.write_text("int get_nprocs(void) { return 1; }\n")
+    done = subprocess.run([*compiler(), "-shared", "-fPIC", "-O2", "-target",
+                           "x86_64-linux-gnu", str(source), "-o", str(library)],
+                          capture_output=True, text=True, check=False)
+    return library if done.returncode == 0 else None
+
+
+def run_child(job: dict, work: Path, preload: Path | None = None) -> dict:
     job_file = work / f"job_{len(list(work.glob('job_*.json')))}.json"
     job_file.write_text(json.dumps(job))
+    env = dict(os.environ)
+    if preload is not None:  # one core: bound to one processor, libcosim sees one
+        env["LD_PRELOAD"] = str(preload)
+        env["WHEELSET_BENCH_ONE_CORE"] = "1"
     done = subprocess.run([sys.executable, __file__, "--child", str(job_file)],
-                          capture_output=True, text=True, check=False)
+                          capture_output=True, text=True, check=False, env=env)
     if done.returncode != 0:
         raise RuntimeError(f"benchmark run failed:\n{done.stdout}\n{done.stderr}")
     lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
@@ -196,6 +227,7 @@ def main() -> int:
                 cases.append((cut, backend, components))
     with tempfile.TemporaryDirectory(prefix="wheelset_bench_") as tmp:
         work = Path(tmp)
+        preload = one_processor_preload(work)
         for cut, backend, components in cases:
             step = args.step if cut == "contact" else args.suspension_step
             desc = dataclasses.replace(base, cut=cut, step=step, stop_time=args.time)
@@ -204,8 +236,10 @@ def main() -> int:
             result = run_child(dict(description=args.description, ssp=str(ssp), step=step,
                                     time=args.time, out=str(out), cut=cut), work)
             error = contact_force_error(desc, result["names"], np.load(out), step)
-            fast = run_child(dict(description=args.description, ssp=str(ssp), step=step,
-                                  time=args.time, cut=cut, series=True), work)
+            series_job = dict(description=args.description, ssp=str(ssp), step=step,
+                              time=args.time, cut=cut, series=True)
+            fast = run_child(series_job, work)
+            one = run_child(series_job, work, preload) if preload else None
             in_fmpy = run_child(dict(description=args.description, ssp=str(ssp), step=step,
                                      time=args.fmpy_time, cut=cut, fmpy=True), work)
             per_second = result["wall"] / args.time
@@ -217,7 +251,10 @@ def main() -> int:
                   f"contact forces within {100 * error:.1f} % of the monolithic loop; "
                   f"libcosim's own loop (simulate_until, time-series observer): "
                   f"{fast['wall'] / args.time:.3f} s per simulated second, real-time factor "
-                  f"{args.time / fast['wall']:.3g}; fmpy's SSP simulation: "
+                  f"{args.time / fast['wall']:.3g}; "
+                  + (f"on one core: {one['wall'] / args.time:.3f} s per simulated second, "
+                     f"real-time factor {args.time / one['wall']:.3g}; " if one else "")
+                  + "fmpy's SSP simulation: "
                   f"{in_fmpy['wall'] / args.fmpy_time:.2f} s per simulated second")
     times = args.step * np.arange(int(round(args.time / args.step)) + 1)
     start = time.perf_counter()

@@ -10,7 +10,8 @@ displacement ``d_y``, ``d_z`` and velocity ``v_y``, ``v_z`` (track frame, output
 wheelset); outputs the contact force **on the wheel** ``F_y``, ``F_z`` (inputs of the
 wheelset), a direct function of the inputs and of the rail at the current time, and the
 rail's own position ``r_y``, ``r_z`` and rate ``r_rate_y``, ``r_rate_z`` (the rail of a
-wheelset FMU with its contact inside, this FMU's springs then at zero).  The state is the time and the travel distance,
+wheelset FMU with its contact inside, this FMU's springs then at zero; with
+``rate_chord`` > 0, the rate is the rail's chord over that span ahead).  The state is the time and the travel distance,
 advanced by each step with ``omega`` held.
 """
 
@@ -42,6 +43,7 @@ PARAMETERS = (
     ("pulse_vertical", 0.0, "height of a vertical Hann pulse of the rail [m]"),
     ("pulse_lateral", 0.0, "height of a lateral Hann pulse of the rail [m]"),
     ("pulse_duration", 1.0e-3, "duration of the Hann pulses from t = 0 [s]"),
+    ("rate_chord", 0.0, "0: the rail's rate; a span > 0: its chord over the next span [s]"),
 )
 INTEGER_PARAMETERS = (
     ("harmonics", 64, "number of harmonics of the random profile"),
@@ -140,7 +142,7 @@ class WheelRailContact(Fmi2Slave):
 
     def _update_rail(self):
         self._position = self._rail.position(self.t, self.s)
-        self._rate = self._rail.rate(self.t, self.s, self._speed())
+        self._rate = self._rail.chord(self.t, self.s, self._speed(), float(self.rate_chord))
         self._force_now = None
 
     def exit_initialization_mode(self):

@@ -7,8 +7,10 @@ Thin: the force law is :mod:`wheelset.vehicle.track`, shipped in the FMU's resou
 Causality: inputs the journal's displacement ``d_{x,y,z}`` and velocity ``v_{x,y,z}``
 (track frame, outputs of the free wheelset); outputs the force **on the axle from the
 axle box** ``F_{x,y,z}`` (inputs of the wheelset), a direct function of the inputs and of
-the bogie frame's position at the current time (fixed, or a test pulse).  The state is
-the time.
+the bogie frame's position at the current time (fixed, or a test pulse), extrapolated
+over ``extrapolation`` communication steps from the law's values at the last two
+communication points (``track.extrapolated``).  The state is the time and the law's
+values at the last two communication points.
 """
 
 import importlib.util
@@ -32,6 +34,8 @@ PARAMETERS = (
     ("pulse_y", 0.0, "height of a lateral Hann pulse of the bogie frame [m]"),
     ("pulse_z", 0.0, "height of a vertical Hann pulse of the bogie frame [m]"),
     ("pulse_duration", 1.0e-3, "duration of the Hann pulses from t = 0 [s]"),
+    ("extrapolation", 0.0, "communication steps the force is extrapolated over from its "
+     "last two communication points (0: none)"),
 )
 AXES = ("x", "y", "z")
 
@@ -60,6 +64,8 @@ class PrimarySuspension(Fmi2Slave):
         self._frame = None
         self._frame_now = (np.zeros(3), np.zeros(3))  # position, rate at self.t
         self._force_now = None  # cached until an input or the time changes
+        self._at_last_point = None  # the law at the last communication point, inputs held
+        self._previous = None  # the same one communication point before
         self._broken = None
         for i, name in enumerate([f"d_{a}" for a in AXES] + [f"v_{a}" for a in AXES]):
             self.register_variable(Real(
@@ -89,9 +95,15 @@ class PrimarySuspension(Fmi2Slave):
         if self._law is None:
             return np.zeros(3)
         if self._force_now is None:
-            self._force_now = self._track.suspension_force(self._law, self.u[:3],
-                                                           self.u[3:], *self._frame_now)
+            now = self._law_now()
+            previous = now if self._previous is None else self._previous
+            self._force_now = self._track.extrapolated(now, previous,
+                                                       float(self.extrapolation))
         return self._force_now
+
+    def _law_now(self):
+        return self._track.suspension_force(self._law, self.u[:3], self.u[3:],
+                                            *self._frame_now)
 
     def _update_frame(self):
         self._frame_now = (self._frame.position(self.t), self._frame.rate(self.t))
@@ -105,6 +117,7 @@ class PrimarySuspension(Fmi2Slave):
             self._law = self._track.suspension_law(self)
             self._frame = self._track.suspension_frame(self)
             self.t = 0.0
+            self._at_last_point = self._previous = None
             self._update_frame()
             return True
         except Exception:
@@ -123,6 +136,10 @@ class PrimarySuspension(Fmi2Slave):
         if not all(math.isfinite(x) for x in self.u):
             self.log("step refused: an input is not a finite number", Fmi2Status.error)
             return False
+        # the law at the step's start with the inputs held over the previous step (none
+        # before the first step: the law now), then at its end with those held over it
+        self._previous = self._law_now() if self._at_last_point is None else self._at_last_point
         self.t = current_time + step_size
         self._update_frame()
+        self._at_last_point = self._law_now()
         return True

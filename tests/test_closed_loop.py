@@ -109,41 +109,52 @@ def test_component_fmus_validate_with_unique_identifiers(package):
     assert identifiers == {"WheelsetRu1shFree", "WheelRailContact", "PrimarySuspension"}
 
 
-def test_contact_fmu_is_the_contact_law(package):
+@pytest.mark.parametrize("chord", [0.0, 1e-3])
+def test_contact_fmu_is_the_contact_law(package, chord):
     """The contact FMU alone, driven by constant inputs at a speed: its rail is the
-    harmonic written out here (travel s = -omega r t, measured from the start) and its
-    force on the wheel is k (r - d) + c (r' - v) in y and z."""
+    harmonic written out here (travel s = -omega r t, measured from the start), its rate
+    the derivative or, with ``rate_chord`` tau, the chord (r(t + tau) - r(t)) / tau, and
+    its force on the wheel is k (r - d) + c (r' - v) in y and z."""
     a_z, a_y, L, p, r, omega = 2e-4, -1e-4, 4.0, 0.7, 0.45, -120.0
     params = dict(harmonic_vertical=a_z, harmonic_lateral=a_y, harmonic_wavelength=L,
                   harmonic_phase=p, rolling_radius=r, vertical_stiffness=2e9,
-                  vertical_damping=3e5, lateral_stiffness=5e7, lateral_damping=1e4)
+                  vertical_damping=3e5, lateral_stiffness=5e7, lateral_damping=1e4,
+                  rate_chord=chord)
     inputs = dict(omega=omega, d_y=1e-5, d_z=-2e-5, v_y=0.01, v_z=-0.02)
     result = run_job(dict(scenario="component",
                           fmu=str(package["dir"] / "wheel_rail_contact.fmu"),
                           parameters=params, inputs=inputs, stop_time=0.05, step=1e-3,
-                          outputs=["F_y", "F_z", "r_y", "r_z"]), package["jobs"])
+                          outputs=["F_y", "F_z", "r_y", "r_z", "r_rate_y", "r_rate_z"]),
+                     package["jobs"])
     t = result["time"]
     V = -omega * r
     k = 2 * math.pi / L
     for axis, a, kk, cc in (("z", a_z, 2e9, 3e5), ("y", a_y, 5e7, 1e4)):
         rail = a * (np.cos(k * V * t + p) - math.cos(p))
-        rate = -a * k * V * np.sin(k * V * t + p)
+        rate = (a * (np.cos(k * V * (t + chord) + p) - np.cos(k * V * t + p)) / chord
+                if chord else -a * k * V * np.sin(k * V * t + p))
         # The same formula at the master's times (sums of steps, a few eps off): round-off
         # of 1e-19 m; 1e-12 m is 5e-9 of the amplitude.
         np.testing.assert_allclose(result[f"r_{axis}"], rail, atol=1e-12)
+        # the chord divides that round-off by tau = 1e-3 s: 1e-16 m/s, against a rate of
+        # 0.04 m/s; 1e-9 m/s leaves room for the travel summed over 50 steps
+        np.testing.assert_allclose(result[f"r_rate_{axis}"], rate, atol=1e-9)
         force = kk * (rail - inputs[f"d_{axis}"]) + cc * (rate - inputs[f"v_{axis}"])
         # A few flops on the same doubles: some eps of the force, far below 1e-9.
         np.testing.assert_allclose(result[f"F_{axis}"], force, rtol=1e-9,
                                    atol=1e-9 * np.abs(force).max())
 
 
-def test_suspension_fmu_is_the_suspension_law(package):
+@pytest.mark.parametrize("extrapolation", [0.0, 1.5])
+def test_suspension_fmu_is_the_suspension_law(package, extrapolation):
     """Force on the axle from the axle box: -k (d - f) - c (v - f') per axis, with the
-    bogie frame's Hann pulse f written out here."""
+    bogie frame's Hann pulse f written out here; with ``extrapolation`` e, after each
+    step L_k + e (L_k - L_{k-1}) of that law's values at the last two communication
+    points (none before the first step)."""
     T = 4e-3
     params = dict(stiffness_x=1e7, stiffness_y=2e6, stiffness_z=3e6, damping_x=4e3,
                   damping_y=5e3, damping_z=6e3, pulse_x=1e-3, pulse_y=0.0, pulse_z=-2e-3,
-                  pulse_duration=T)
+                  pulse_duration=T, extrapolation=extrapolation)
     inputs = dict(d_x=1e-3, d_y=-2e-3, d_z=3e-3, v_x=0.1, v_y=-0.2, v_z=0.3)
     result = run_job(dict(scenario="component",
                           fmu=str(package["dir"] / "primary_suspension.fmu"),
@@ -156,6 +167,7 @@ def test_suspension_fmu_is_the_suspension_law(package):
         rate = np.where(t <= T, params[f"pulse_{axis}"] * w * np.sin(2 * w * t), 0.0)
         expected = -params[f"stiffness_{axis}"] * (inputs[f"d_{axis}"] - f) \
             - params[f"damping_{axis}"] * (inputs[f"v_{axis}"] - rate)
+        expected[1:] += extrapolation * np.diff(expected)
         # As for the contact: a few flops on the same doubles.
         np.testing.assert_allclose(result[f"F_{axis}"], expected, rtol=1e-9,
                                    atol=1e-9 * np.abs(expected).max())

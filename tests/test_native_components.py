@@ -53,19 +53,20 @@ def relative(got, expected) -> float:
     return float(np.abs(np.asarray(got) - expected).max() / np.abs(expected).max())
 
 
-@pytest.mark.parametrize("omega", [-350.0, 120.0])
-def test_native_contact_is_the_python_law(native, omega):
+@pytest.mark.parametrize("omega, chord", [(-350.0, 0.0), (120.0, 0.0), (-350.0, 1e-4)])
+def test_native_contact_is_the_python_law(native, omega, chord):
     """Issue check: the native contact's rail (positions, rates) and force on the wheel
     equal the Python law's (track.contact_rail, contact_force; the travel summed step by
     step as the pythonfmu slave sums it) to 1e-12 of each output's peak, with both
     random profiles (their phases from numpy's generator, rewritten in C), a harmonic
     and both pulses, in either direction of travel.  Round-off: 66 cosines summed, the
-    travel summed over 500 steps (measured 2e-13)."""
+    travel summed over 500 steps (measured 2e-13).  With ``rate_chord``, the rates are
+    the chords over 1e-4 s (Rail.chord): the round-off of two positions divided by it."""
     inputs = dict(omega=omega, d_y=1e-5, d_z=-2e-5, v_y=0.01, v_z=-0.02)
     h, stop = 1e-4, 0.05
     names = ["F_y", "F_z", "r_y", "r_z", "r_rate_y", "r_rate_z"]
-    result = run(native["contact"], RAIL, inputs, stop, h, names)
-    params = track.ContactParameters(**RAIL)
+    result = run(native["contact"], {**RAIL, "rate_chord": chord}, inputs, stop, h, names)
+    params = track.ContactParameters(**RAIL, rate_chord=chord)
     rail, law = track.contact_rail(params)
     t = result["time"]
     V = track.travel_speed(omega, params.rolling_radius)
@@ -73,7 +74,7 @@ def test_native_contact_is_the_python_law(native, omega):
     for k in range(1, len(t)):
         distance += V * h
         s[k] = distance
-    position, rate = rail.position(t, s), rail.rate(t, s, V)
+    position, rate = rail.position(t, s), rail.chord(t, s, V, chord)
     force = np.array([track.contact_force(law, [0.0, inputs["d_y"], inputs["d_z"]],
                                           [0.0, inputs["v_y"], inputs["v_z"]], position[k],
                                           rate[k]) for k in range(len(t))])
@@ -87,22 +88,25 @@ def test_native_contact_is_the_python_law(native, omega):
     assert relative(result["r_z"], other.position(t, s)[:, 1]) > 1e-3
 
 
-def test_native_suspension_is_the_python_law(native):
+@pytest.mark.parametrize("extrapolation", [0.0, 1.5])
+def test_native_suspension_is_the_python_law(native, extrapolation):
     """Issue check: the native suspension's forces equal the Python law
-    (track.suspension_force with the bogie frame's Hann pulses) to 1e-12 of each
-    force's peak, through the pulse and after it."""
+    (track.suspension_force with the bogie frame's Hann pulses, track.extrapolated from
+    the last two communication points) to 1e-12 of each force's peak, through the
+    pulse and after it."""
     T = 4e-3
     params = dict(stiffness_x=1e7, stiffness_y=2e6, stiffness_z=3e6, damping_x=4e3,
                   damping_y=5e3, damping_z=6e3, pulse_x=1e-3, pulse_y=-5e-4, pulse_z=-2e-3,
-                  pulse_duration=T)
+                  pulse_duration=T, extrapolation=extrapolation)
     inputs = dict(d_x=1e-3, d_y=-2e-3, d_z=3e-3, v_x=0.1, v_y=-0.2, v_z=0.3)
     result = run(native["suspension"], params, inputs, 0.01, 2.5e-4, ["F_x", "F_y", "F_z"])
     p = track.SuspensionParameters(**params)
     law, frame = track.suspension_law(p), track.suspension_frame(p)
     t = result["time"]
     d, v = [inputs[f"d_{a}"] for a in "xyz"], [inputs[f"v_{a}"] for a in "xyz"]
-    expected = np.array([track.suspension_force(law, d, v, frame.position(tk), frame.rate(tk))
-                         for tk in t])
+    laws = [track.suspension_force(law, d, v, frame.position(tk), frame.rate(tk)) for tk in t]
+    expected = np.array([track.extrapolated(now, laws[max(k - 1, 0)], extrapolation)
+                         for k, now in enumerate(laws)])
     for i, axis in enumerate("xyz"):
         err = relative(result[f"F_{axis}"], expected[:, i])
         print(f"F_{axis}: {err:.1e}")
@@ -212,6 +216,13 @@ def test_native_components_refuse_what_the_law_refuses(native, tmp_path):
     with pytest.raises(Exception):
         slave.exitInitializationMode()
     assert "stiffness and damping" in messages[-1]
+    slave.freeInstance()
+    slave, vr, messages = instance("suspension")
+    slave.setReal([vr["extrapolation"]], [-1.0])
+    slave.enterInitializationMode()
+    with pytest.raises(Exception):
+        slave.exitInitializationMode()
+    assert "extrapolation: expected a finite non-negative number" in messages[-1]
     slave.freeInstance()
     slave, vr, messages = instance("contact")
     slave.setReal([vr["spectrum_vertical"], vr["wavelength_min"]], [1e-7, 60.0])  # above the default 50 m

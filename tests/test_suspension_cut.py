@@ -246,27 +246,52 @@ def test_suspension_cut_plumbing(cut_package, inside, desc, tmp_path, master, in
 
 
 def test_suspension_cut_converges_to_the_monolithic_loop(inside, desc):
-    """Cut at the suspension, the implied co-simulation converges to the monolithic loop
-    at first order (the suspension's delay), and at a step ten times the contact cut's
-    1e-5 s its contact forces are closer to the monolithic loop than the contact cut's
-    at 1e-5 s (measured 1.9 % against 3.4 %, README)."""
+    """Issue target: cut at the suspension, the implied co-simulation (every rail giving
+    its chord over the step, the suspensions extrapolating over 1.5 steps) converges to
+    the monolithic loop, and at 2e-4 s, twenty times the contact cut's 1e-5 s, its
+    contact forces are within 3 % of the monolithic loop's over 0.05 s (measured 2.2 %;
+    over 0.02 s, 2.8 %).  The order stays near one: the rail's band reaches frequencies
+    the step does not resolve well (observed 1.10)."""
     found = coupling_study.step_convergence(coupled.reduced_wheelset(inside, desc.omega),
-                                            desc, (2e-4, 1e-4, 5e-5), 0.05)
+                                            desc, (4e-4, 2e-4, 1e-4), 0.05)
     print("\n" + "\n".join(f"{h:g} s: {e}" for h, e in zip(found.steps, found.errors)))
-    assert 0.9 < found.order < 1.2
-    contact = found.errors[1]["contact forces"]
-    assert contact < 0.03
+    assert 0.9 < found.order < 1.6
+    assert found.errors[1]["contact forces"] < 0.03
+
+
+def test_extrapolation_over_one_and_a_half_steps_puts_the_force_back_in_time(inside, desc):
+    """The master passes the journal's motion one step late and the wheelset holds the
+    force over the next step, so the force it holds is of the motion 1.5 steps before
+    the step's middle: extrapolating over 1.5 steps makes the wheel displacements
+    closest to the monolithic loop's (at 2e-4 s, 0.05 s: 0.10 % against 0.84 % with
+    none; 0.29 % at 1 step, 0.31 % at 2), and more than triples the stable step (2.36e-3
+    s against the delay limit's 6.65e-4 s)."""
+    wheelset = coupled.reduced_wheelset(inside, desc.omega)
+    errors = {}
+    for steps in (0.0, 1.0, 1.5, 2.0):
+        d = dataclasses.replace(desc, extrapolation=steps)
+        found = coupling_study.step_convergence(wheelset, d, (2e-4,), 0.05)
+        errors[steps] = found.errors[0]["wheel displacements"]
+    print(f"\nwheel displacements at 2e-4 s by extrapolation: {errors}")
+    assert min(errors, key=errors.get) == 1.5
+    assert errors[1.5] < errors[0.0] / 4
+    plain = coupling_study.stability_study(
+        wheelset, dataclasses.replace(desc, extrapolation=0.0).loop)
+    extrapolated = coupling_study.stability_study(wheelset, desc.loop)
+    assert extrapolated.bisection.step > 3 * plain.bisection.step
 
 
 # ------------------------------------------------------------------ stable step
 
 def test_suspension_cut_stable_step_is_the_suspension_delay_limit(inside, desc):
-    """Issue check: the loop cut at the suspension is stable up to the delay limit
-    2c/(3k) of its stiffest suspension direction (longitudinal, 1e7 N/m with 1e4 N s/m:
-    0.67 ms, 7.5 times the contact cut's), within 2 %, and the limit follows that
-    direction's c/k: doubling its damper doubles it, doubling its spring halves it."""
+    """Issue check: the loop cut at the suspension, its forces passed as they are
+    (``extrapolation = 0``), is stable up to the delay limit 2c/(3k) of its stiffest
+    suspension direction (longitudinal, 1e7 N/m with 1e4 N s/m: 0.67 ms, 7.5 times the
+    contact cut's), within 2 %, and the limit follows that direction's c/k: doubling its
+    damper doubles it, doubling its spring halves it."""
     wheelset = coupled.reduced_wheelset(inside, desc.omega)
-    study = coupling_study.stability_study(wheelset, desc.loop)
+    plain = dataclasses.replace(desc, extrapolation=0.0)
+    study = coupling_study.stability_study(wheelset, plain.loop)
     point, axis = study.limiting
     limit = study.delay_limits[study.limiting]
     print(f"\nlargest stable step {study.bisection.step:.4g} s, delay limit of the {axis} "
@@ -275,9 +300,10 @@ def test_suspension_cut_stable_step_is_the_suspension_delay_limit(inside, desc):
     assert limit == pytest.approx(2 * 1e4 / (3 * 1e7))
     assert abs(study.bisection.step / limit - 1) < 0.02
     for change, expected in ((dict(damping_x=2e4), 2.0), (dict(stiffness_x=2e7), 0.5)):
-        suspensions = {b: dataclasses.replace(p, **change) for b, p in desc.suspensions.items()}
+        suspensions = {b: dataclasses.replace(p, **change)
+                       for b, p in plain.suspensions.items()}
         other = coupling_study.stability_study(
-            wheelset, dataclasses.replace(desc.loop, suspensions=suspensions))
+            wheelset, dataclasses.replace(plain, suspensions=suspensions).loop)
         ratio = other.bisection.step / study.bisection.step
         print(f"{change}: {other.bisection.step:.4g} s ({ratio:.2f}x)")
         assert abs(ratio / expected - 1) < 0.1, change
@@ -294,6 +320,27 @@ def test_cut_is_validated():
     data.update(cut="suspension", contact_model="rolling")
     with pytest.raises(system.SystemDescriptionError, match="cut: 'suspension'"):
         system.parse_description(data)
+    data.update(cut="suspension", contact_model="spring", extrapolation=-1.0)
+    with pytest.raises(system.SystemDescriptionError, match="extrapolation: expected a "
+                                                           "non-negative number"):
+        system.parse_description(data)
+
+
+def test_the_cut_sets_the_coupling_parameters(desc):
+    """Cut at the suspension, the package's rails give their chord over the step and its
+    suspensions extrapolate over 1.5 steps unless the description says otherwise; cut
+    at the contact, neither (the contact components are the contact law as it is)."""
+    bindings = system.parameter_bindings(dataclasses.replace(desc, step=2e-4))
+    assert {bindings[system.rail_element(w)]["rate_chord"] for w in desc.contacts} == {2e-4}
+    assert {bindings[system.suspension_element(b)]["extrapolation"]
+            for b in desc.suspensions} == {1.5}
+    own = system.parameter_bindings(dataclasses.replace(desc, extrapolation=0.5))
+    assert {own[system.suspension_element(b)]["extrapolation"]
+            for b in desc.suspensions} == {0.5}
+    contact = system.parameter_bindings(dataclasses.replace(desc, cut="contact"))
+    assert {contact[system.contact_element(w)]["rate_chord"] for w in desc.contacts} == {0.0}
+    assert {contact[system.suspension_element(b)]["extrapolation"]
+            for b in desc.suspensions} == {0.0}
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -64,7 +64,8 @@ def _contact_units() -> dict:
              "spectrum_vertical": "m.rad", "spectrum_lateral": "m.rad",
              "wavelength_min": "m", "wavelength_max": "m", "harmonic_vertical": "m",
              "harmonic_lateral": "m", "harmonic_wavelength": "m", "harmonic_phase": "rad",
-             "pulse_vertical": "m", "pulse_lateral": "m", "pulse_duration": "s"}
+             "pulse_vertical": "m", "pulse_lateral": "m", "pulse_duration": "s",
+             "rate_chord": "s"}
     return units
 
 
@@ -96,6 +97,7 @@ def _suspension_units() -> dict:
                       f"stiffness_{axis}": "N/m", f"damping_{axis}": "N.s/m",
                       f"pulse_{axis}": "m"})
     units["pulse_duration"] = "s"
+    units["extrapolation"] = "1"  # communication steps
     return units
 
 

@@ -79,6 +79,14 @@ class Feedback:
     Kr: np.ndarray
     force_names: tuple
     rows: tuple  #: row of ``Ky``, ``Kr`` (wheelset input) of each force name
+    #: Communication steps each wheelset input's force is extrapolated over (the
+    #: suspensions' ``extrapolation``; 0 for the rest), shape (m,).
+    extrapolation: np.ndarray
+
+    def extrapolated(self, now: np.ndarray, previous: np.ndarray) -> np.ndarray:
+        """The forces the components give from the laws' values ``now`` and at the
+        communication point before, ``previous`` (:func:`~.track.extrapolated`)."""
+        return now + self.extrapolation * (now - previous)
 
 
 def feedback(wheelset: LinearSystem, loop: Loop) -> Feedback:
@@ -97,6 +105,7 @@ def feedback(wheelset: LinearSystem, loop: Loop) -> Feedback:
     Kr = np.zeros((m, len(excitation_channels(loop))))
     first_frame = 4 * len(loop.contacts)
     names, rows = [], []
+    extrapolation = np.zeros(m)
     for j, (wheel, params) in enumerate(loop.contacts.items()):
         if loop.cut == "suspension":
             for i, name in enumerate(rail_inputs(wheel)):
@@ -119,19 +128,29 @@ def feedback(wheelset: LinearSystem, loop: Loop) -> Feedback:
             Ky[row, wheelset.output_index(f"v_{bearing}_{axis}")] = -law.damping[i]
             Kr[row, first_frame + 6 * j + i] = law.stiffness[i]
             Kr[row, first_frame + 6 * j + 3 + i] = law.damping[i]
+            extrapolation[row] = params.extrapolation
             names.append(f"{bearing}.F_{axis}")
             rows.append(row)
     if np.any(Ky @ wheelset.D):
         raise ValueError("feedback: a fed-back output of the wheelset depends on its inputs "
                          "directly (an algebraic loop)")
-    return Feedback(Ky, Kr, tuple(names), tuple(rows))
+    return Feedback(Ky, Kr, tuple(names), tuple(rows), extrapolation)
 
 
 def step_matrix(wheelset: LinearSystem, fb: Feedback, h: float) -> np.ndarray:
-    """Companion matrix of ``[x_{k+1}, x_k] = S [x_k, x_{k-1}]`` at step ``h`` [s]."""
+    """Companion matrix of ``[x_{k+1}, x_k] = S [x_k, x_{k-1}]`` at step ``h`` [s]; with
+    forces extrapolated (:attr:`Feedback.extrapolation` ``E``), of ``[x_{k+1}, x_k,
+    x_{k-1}]``: the force held over step ``k`` is ``(I + E) K_y C x_{k-1} - E K_y C
+    x_{k-2}``."""
     Ad, Bd = zoh(wheelset.A, wheelset.B, h, wheelset.ramps)
     n = Ad.shape[0]
-    return np.block([[Ad, Bd @ fb.Ky @ wheelset.C], [np.eye(n), np.zeros((n, n))]])
+    feed = Bd @ fb.Ky @ wheelset.C
+    I, O = np.eye(n), np.zeros((n, n))
+    if not np.any(fb.extrapolation):
+        return np.block([[Ad, feed], [I, O]])
+    E = fb.extrapolation[:, None]
+    return np.block([[Ad, Bd @ ((1.0 + E) * fb.Ky) @ wheelset.C,
+                      -Bd @ (E * fb.Ky) @ wheelset.C], [I, O, O], [O, I, O]])
 
 
 def spectral_radius(wheelset: LinearSystem, fb: Feedback, h: float) -> float:
@@ -198,7 +217,7 @@ def excitation_samples(loop: Loop, h: float, steps: int) -> np.ndarray:
             s[k] = distance
         t = np.arange(steps + 1) * h
         out[:, 4 * j:4 * j + 2] = rail.position(t, s)
-        out[:, 4 * j + 2:4 * j + 4] = rail.rate(t, s, speed)
+        out[:, 4 * j + 2:4 * j + 4] = rail.chord(t, s, speed, params.rate_chord)
     first = 4 * len(loop.contacts)
     t = np.arange(steps + 1) * h
     for j, params in enumerate(loop.suspensions.values()):
@@ -265,14 +284,19 @@ def simulate(wheelset: LinearSystem, loop: Loop, h: float, steps: int,
     y = C @ x
     rows = list(fb.rows)
     held = y.copy()  # what contact and suspension hold during the next step
-    w = fb.Ky @ y + fb.Kr @ rail[0] if initial == "rail" else np.zeros(Bd.shape[1])
+    # the laws at the step's end with the inputs held over it, as the components
+    # remember them for their extrapolation; before the first step, at its start
+    end = fb.Ky @ held + fb.Kr @ rail[0]
+    w = end if initial == "rail" else np.zeros(Bd.shape[1])
     outputs, forces = [], []
     for k in range(steps):
         x = Ad @ x + Bd @ w
         y_new = C @ x + D @ (at_end @ w)  # read after the step
+        before, end = end, fb.Ky @ held + fb.Kr @ rail[k + 1]
         # the forces read after step k: from the outputs the components held during it,
         # or, passed in the dependencies' order, from the wheelset's new outputs
-        w = fb.Ky @ (y_new if order == "sorted" else held) + fb.Kr @ rail[k + 1]
+        now = fb.Ky @ y_new + fb.Kr @ rail[k + 1] if order == "sorted" else end
+        w = fb.extrapolated(now, before)
         held = y_new
         outputs.append(y_new)
         forces.append(w[rows])

@@ -276,7 +276,7 @@ class Convergence:
         Per step, :data:`COLUMN_GROUPS` name -> the largest :func:`difference` of its
         columns.
     order : float
-        :func:`observed_order` of the worst group's error.
+        :func:`observed_order` of the worst group's error (nan for one step).
     """
 
     steps: tuple[float, ...]
@@ -297,7 +297,8 @@ def step_convergence(wheelset: coupled.LinearSystem, desc, steps, time: float) -
         reference = monolithic_history(d, run.time)
         errors.append({group: difference(run, reference, list(filter(keep, run.names)))
                        for group, keep in COLUMN_GROUPS.items()})
-    order = observed_order(steps, [max(e.values()) for e in errors])
+    order = (observed_order(steps, [max(e.values()) for e in errors]) if len(errors) > 1
+             else math.nan)  # one step: no slope
     return Convergence(steps=tuple(float(h) for h in steps), errors=tuple(errors),
                        order=float(order))
 

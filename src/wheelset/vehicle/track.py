@@ -245,6 +245,23 @@ class Rail:
                          self.vertical.slope(s) * speed + self.vertical_pulse.rate(t)],
                         axis=-1)
 
+    def chord(self, t, s, speed: float, span: float) -> np.ndarray:
+        """``(r_y, r_z)`` [m/s]: the rate over the next ``span`` [s] at travel speed
+        ``speed``, ``(r(t + span, s + speed span) - r(t, s)) / span``; the rate itself
+        (:meth:`rate`) when ``span`` is 0.
+
+        A wheelset that moves its rail input with the rate over a communication step
+        (:mod:`wheelset.vehicle.embedded_contact`) then follows the rail's chord between
+        the communication points: linear interpolation, exact at both ends.
+
+        >>> rail = Rail(vertical=harmonic(1e-3, 10.0))
+        >>> float(rail.chord(0.0, 0.0, 20.0, 0.25)[1])  # half a wavelength: down 2 mm
+        -0.008
+        """
+        if span == 0.0:
+            return self.rate(t, s, speed)
+        return (self.position(t + span, s + speed * span) - self.position(t, s)) / span
+
 
 def travel_speed(omega: float, rolling_radius: float) -> float:
     """``V = -omega * r`` [m/s] from the spin speed ``omega`` [rad/s] (rolling without
@@ -304,6 +321,18 @@ def contact_force(law: SpringDamper, d, v, rail_position, rail_rate) -> np.ndarr
     return law.force(np.asarray(d, float) - r, np.asarray(v, float) - rdot)
 
 
+def extrapolated(now, previous, steps: float) -> np.ndarray:
+    """``now + steps (now - previous)``: a force extrapolated linearly over ``steps``
+    communication steps from its values at the last two communication points
+    (:class:`SuspensionParameters`, ``extrapolation``); ``now`` when ``steps`` is 0.
+
+    >>> float(extrapolated(3.0, 1.0, 1.5))
+    6.0
+    """
+    now = np.asarray(now, float)
+    return now + steps * (now - np.asarray(previous, float)) if steps else now
+
+
 def suspension_force(law: SpringDamper, d, v, frame_position=(0.0, 0.0, 0.0),
                      frame_rate=(0.0, 0.0, 0.0)) -> np.ndarray:
     """Force on the axle from the axle box ``(F_x, F_y, F_z)`` [N].
@@ -350,6 +379,12 @@ class ContactParameters:
         Heights of Hann pulses of the rail from t = 0 [m].
     pulse_duration : float
         [s]
+    rate_chord : float
+        The rail rate the component gives (its ``r_rate_y``, ``r_rate_z``, and the rate in
+        its damper): 0, the rate itself; a span ``tau`` > 0 [s], the chord over the next
+        ``tau``, :meth:`Rail.chord`.  A loop cut at the suspension sets the
+        communication step, so that the wheelset with its contact inside follows the
+        rail's chord over each step.
     """
 
     rolling_radius: float = 0.4785
@@ -371,6 +406,7 @@ class ContactParameters:
     harmonics: int = 64
     seed_vertical: int = 1
     seed_lateral: int = 2
+    rate_chord: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -387,6 +423,13 @@ class SuspensionParameters:
         Heights of Hann pulses of the bogie frame's position from t = 0 [m].
     pulse_duration : float
         [s]
+    extrapolation : float
+        Communication steps ``e`` over which the component extrapolates its force from
+        its last two communication points, :func:`extrapolated` (0: the law as it is).
+        A fixed-step master that passes every value one step late (libcosim, fmpy)
+        makes the wheelset hold, over a step, the force of the journal's motion 1.5 steps
+        before the step's middle; ``e = 1.5`` puts it back there, and a loop cut at the
+        suspension sets it (docs/coupling.md).
     """
 
     stiffness_x: float = 1.0e7
@@ -399,6 +442,7 @@ class SuspensionParameters:
     pulse_y: float = 0.0
     pulse_z: float = 0.0
     pulse_duration: float = 1.0e-3
+    extrapolation: float = 0.0
 
 
 def contact_rail(p) -> tuple:
@@ -411,6 +455,9 @@ def contact_rail(p) -> tuple:
                               int(p.harmonics), int(p.seed_lateral))
                + harmonic(p.harmonic_lateral, p.harmonic_wavelength, p.harmonic_phase))
     vertical, lateral = from_start(vertical), from_start(lateral)
+    if not (math.isfinite(p.rate_chord) and p.rate_chord >= 0.0):
+        raise ValueError(f"rate_chord: expected a finite non-negative span [s], found "
+                         f"{p.rate_chord!r}")
     rail = Rail(vertical, lateral, Pulse(p.pulse_vertical, p.pulse_duration),
                 Pulse(p.pulse_lateral, p.pulse_duration))
     law = SpringDamper((0.0, p.lateral_stiffness, p.vertical_stiffness),
@@ -427,6 +474,9 @@ def from_start(profile: Profile) -> Profile:
 
 def suspension_law(p) -> SpringDamper:
     """The :class:`SpringDamper` of a suspension from its parameters ``p``."""
+    if not (math.isfinite(p.extrapolation) and p.extrapolation >= 0.0):
+        raise ValueError(f"extrapolation: expected a finite non-negative number of "
+                         f"communication steps, found {p.extrapolation!r}")
     return SpringDamper((p.stiffness_x, p.stiffness_y, p.stiffness_z),
                         (p.damping_x, p.damping_y, p.damping_z))
 

@@ -52,9 +52,10 @@ from .. import coupled, track
 WHEELSET = "wheelset"
 
 _TOP_KEYS = {"name", "model", "omega", "step", "stop_time", "contact_model", "contact",
-             "suspension", "cut"}
+             "suspension", "cut", "extrapolation"}
+#: The contact's entries; its rail rate's chord is the cut's (:func:`coupling_parameters`).
 _CONTACT_KEYS = {f.name for f in dataclasses.fields(track.ContactParameters)} - {
-    "rolling_radius"}
+    "rolling_radius", "rate_chord"}
 #: The rolling contact's geometry, set from the model file.
 _ROLLING_GEOMETRY = ("rolling_radius", "semi_distance", "contact_offset", "side")
 _ROLLING_KEYS = ({f.name for f in dataclasses.fields(track.RollingContactParameters)}
@@ -62,7 +63,15 @@ _ROLLING_KEYS = ({f.name for f in dataclasses.fields(track.RollingContactParamet
 #: ``contact_model`` -> (component kind, parameter entries of ``[contact]``).
 CONTACT_MODELS = {"spring": ("contact", _CONTACT_KEYS),
                   "rolling": ("rolling_contact", _ROLLING_KEYS)}
-_SUSPENSION_KEYS = {f.name for f in dataclasses.fields(track.SuspensionParameters)}
+#: The suspension's entries; its extrapolation is the description's ``extrapolation``.
+_SUSPENSION_KEYS = {f.name for f in dataclasses.fields(track.SuspensionParameters)} - {
+    "extrapolation"}
+#: Communication steps the suspension forces are extrapolated over in a loop cut at the
+#: suspension unless the description says otherwise: a fixed-step master passes every
+#: value one step late, and the wheelset holds the force over the next step, so the
+#: force it holds is of the motion 1.5 steps before the step's middle
+#: (:class:`wheelset.vehicle.track.SuspensionParameters`, docs/coupling.md).
+SUSPENSION_CUT_EXTRAPOLATION = 1.5
 #: Contact parameters that are FMU ``Integer`` variables (the others are ``Real``).
 INTEGER_KEYS = {f.name for f in dataclasses.fields(track.ContactParameters)
                  if f.type in (int, "int")}
@@ -106,6 +115,10 @@ class SystemDescription:
         Where the co-simulation cuts the loop (:data:`wheelset.vehicle.coupled.CUTS`):
         ``"contact"`` (contact components outside the wheelset FMU) or ``"suspension"``
         (the spring contact inside it, the rail components feeding it).
+    extrapolation : float or None
+        Communication steps the suspensions extrapolate their forces over
+        (:class:`wheelset.vehicle.track.SuspensionParameters`); None: the cut's,
+        :data:`SUSPENSION_CUT_EXTRAPOLATION` cut at the suspension, 0 at the contact.
     """
 
     name: str
@@ -118,16 +131,36 @@ class SystemDescription:
     suspensions: dict
     contact_model: str = "spring"
     cut: str = "contact"
+    extrapolation: float | None = None
 
     @property
     def loop(self) -> coupled.Loop:
         """The same attachments for the monolithic reference (spring contacts; the
-        rolling contact's reference is :mod:`wheelset.vehicle.hunting`)."""
+        rolling contact's reference is :mod:`wheelset.vehicle.hunting`), with the
+        coupling parameters of the cut (:func:`coupling_parameters`)."""
         if self.contact_model != "spring":
             raise ValueError(f"{self.source}: contact_model {self.contact_model!r}: the "
                              "monolithic loop has spring contacts only; see "
                              "wheelset.vehicle.hunting")
-        return coupled.Loop(dict(self.contacts), dict(self.suspensions), self.omega, self.cut)
+        contacts, suspensions = coupling_parameters(self)
+        return coupled.Loop(contacts, suspensions, self.omega, self.cut)
+
+
+def coupling_parameters(desc: SystemDescription) -> tuple[dict, dict]:
+    """``(contacts, suspensions)`` of ``desc`` with what its cut sets for the master's
+    sake, the physics unchanged: cut at the suspension, each rail gives its chord over
+    the communication step (``rate_chord``), and the suspensions extrapolate their
+    forces over ``desc.extrapolation`` steps (None: :data:`SUSPENSION_CUT_EXTRAPOLATION`
+    cut at the suspension, 0 at the contact)."""
+    inside = desc.cut == "suspension"
+    steps = desc.extrapolation
+    if steps is None:
+        steps = SUSPENSION_CUT_EXTRAPOLATION if inside else 0.0
+    contacts = {w: dataclasses.replace(p, rate_chord=desc.step) if inside else p
+                for w, p in desc.contacts.items()}
+    suspensions = {b: dataclasses.replace(p, extrapolation=float(steps))
+                   for b, p in desc.suspensions.items()}
+    return contacts, suspensions
 
 
 def cut_problem(cut, contact_model: str) -> str | None:
@@ -174,6 +207,10 @@ def parse_description(data: dict, *, source: str = "<memory>",
         return float(value)
 
     omega, step, stop = number("omega"), number("step", True), number("stop_time", True)
+    extrapolation = number("extrapolation") if "extrapolation" in data else None
+    if extrapolation is not None and extrapolation < 0:
+        problems.append(f"extrapolation: expected a non-negative number of communication "
+                        f"steps, found {extrapolation!r}")
     name = data.get("name", "")
     if not isinstance(name, str) or not name.replace("_", "").isalnum():
         problems.append(f"name: expected an identifier of letters, digits and _, found {name!r}")
@@ -230,7 +267,7 @@ def parse_description(data: dict, *, source: str = "<memory>",
     return SystemDescription(name=name, source=source, model=model, omega=omega, step=step,
                              stop_time=stop, contacts=contact_params,
                              suspensions=suspension_params, contact_model=contact_model,
-                             cut=cut)
+                             cut=cut, extrapolation=extrapolation)
 
 
 @dataclass(frozen=True)
@@ -419,12 +456,13 @@ RAIL_ONLY_ZEROS = ("lateral_stiffness", "lateral_damping", "vertical_stiffness",
 def parameter_bindings(desc: SystemDescription) -> dict[str, dict[str, float | int]]:
     """Element -> {variable: value} set before initialization."""
     bindings = {WHEELSET: {"omega": desc.omega}}
-    for wheel, params in desc.contacts.items():
+    contacts, suspensions = coupling_parameters(desc)
+    for wheel, params in contacts.items():
         values = {"omega": desc.omega, **dataclasses.asdict(params)}
         if desc.cut == "suspension":  # the contact component as the rail alone
             values.update({key: 0.0 for key in RAIL_ONLY_ZEROS})
         bindings[wheel_element(desc, wheel)] = values
-    for bearing, params in desc.suspensions.items():
+    for bearing, params in suspensions.items():
         bindings[suspension_element(bearing)] = dataclasses.asdict(params)
     return bindings
 

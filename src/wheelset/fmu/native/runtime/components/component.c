@@ -96,6 +96,7 @@ Status model_set_integer(ModelInstance *instance, ValueReference vr, int value) 
 
 Status model_exit_initialization(ModelInstance *instance) {
     instance->values.distance = 0.0;
+    instance->values.remembers = false;
     instance->outputs_valid = false;
     return component_start(instance);
 }

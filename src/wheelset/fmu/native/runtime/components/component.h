@@ -33,6 +33,8 @@ typedef struct {
     double real[N_VARIABLES];  /* every Real variable by value reference */
     int integer[N_VARIABLES];  /* every Integer variable by value reference */
     double distance;           /* travel [m] (the contact's), summed step by step */
+    double memory[6];          /* the suspension's law at its last two communication points */
+    bool remembers;            /* memory holds them (after the first step) */
     double x[1];               /* no continuous states */
 } ModelValues;
 

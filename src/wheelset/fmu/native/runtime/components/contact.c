@@ -3,7 +3,9 @@
  * the rail; the force on the wheel F = -k (d - r) - c (v - r') and the rail's own
  * position and rate, the law of wheelset.vehicle.track.contact_force on the rail of
  * wheelset.vehicle.track.contact_rail.  The travel s is summed step by step with the
- * spin speed held, V = -omega * rolling_radius. */
+ * spin speed held, V = -omega * rolling_radius.  With rate_chord = tau > 0 the rate is
+ * the rail's chord over the next tau, (r(t + tau, s + V tau) - r(t, s)) / tau
+ * (wheelset.vehicle.track.Rail.chord). */
 #include "model.h"
 
 #include <math.h>
@@ -37,6 +39,8 @@ Status component_start(ModelInstance *instance) {
     for (int i = 0; i < 4 && problem == NULL; i++)
         if (!(law[i] >= 0.0))
             problem = "stiffness and damping: expected finite non-negative numbers";
+    if (problem == NULL && !(REAL_OF(rate_chord) >= 0.0 && isfinite(REAL_OF(rate_chord))))
+        problem = "rate_chord: expected a finite non-negative span [s]";
     if (problem == NULL && !(REAL_OF(pulse_duration) > 0.0))
         problem = "pulse duration: expected a positive time [s]";
     if (problem != NULL) {
@@ -56,10 +60,18 @@ Status component_outputs(ModelInstance *instance) {
     const double V = -REAL_OF(omega) * REAL_OF(rolling_radius);
     const double r_y = profile_at(&rail->lateral, s) + hann(REAL_OF(pulse_lateral), T, t);
     const double r_z = profile_at(&rail->vertical, s) + hann(REAL_OF(pulse_vertical), T, t);
-    const double rate_y = profile_slope(&rail->lateral, s) * V +
-                          hann_rate(REAL_OF(pulse_lateral), T, t);
-    const double rate_z = profile_slope(&rail->vertical, s) * V +
-                          hann_rate(REAL_OF(pulse_vertical), T, t);
+    const double tau = REAL_OF(rate_chord);
+    double rate_y, rate_z;
+    if (tau == 0.0) {
+        rate_y = profile_slope(&rail->lateral, s) * V + hann_rate(REAL_OF(pulse_lateral), T, t);
+        rate_z = profile_slope(&rail->vertical, s) * V + hann_rate(REAL_OF(pulse_vertical), T, t);
+    } else { /* the same operations as Rail.chord */
+        const double ahead = s + V * tau, later = t + tau;
+        rate_y = (profile_at(&rail->lateral, ahead) + hann(REAL_OF(pulse_lateral), T, later) -
+                  r_y) / tau;
+        rate_z = (profile_at(&rail->vertical, ahead) + hann(REAL_OF(pulse_vertical), T, later) -
+                  r_z) / tau;
+    }
     REAL_OF(r_y) = r_y;
     REAL_OF(r_z) = r_z;
     REAL_OF(r_rate_y) = rate_y;
