@@ -40,6 +40,7 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 
 from wheelset.reduction import statespace  # noqa: E402
+from wheelset.reduction.stepping import TABLE_TOLERANCE  # noqa: E402
 from wheelset.fe.assembly import SUPPORTS, assemble  # noqa: E402
 from wheelset.commandline import add_quiet, error, reported  # noqa: E402
 from wheelset.fileio import atomic_path, write_text  # noqa: E402
@@ -148,13 +149,15 @@ def build_and_validate(args, stage: Stages) -> int:
               f"{args.backend} backend); model description valid")
         print(f"speed table: Chebyshev degree {check.table.degree} over |omega| <= "
               f"{reduced.speed_max:g} rad/s; worst relative step error {check.worst_error:.1e} "
-              f"over {check.speeds} speeds (target 1e-12)")
+              f"over {check.speeds} speeds (target {check.tolerance:.1e}"
+              + ("" if check.tolerance == TABLE_TOLERANCE else
+                 ": the exact step's own accuracy, with a margin, above 1e-12") + ")")
         print(euler_report(reduced))
         if check.binary_error == check.binary_error:  # not nan: the native binary ran
             print(f"compiled Linux binary: steps from random states (101 speeds over the "
                   f"range, above it, changed damping) equal exact steps to "
-                  f"{check.binary_error:.1e} relative (target 2e-12: the table's 1e-12 and "
-                  "the runtime's own)")
+                  f"{check.binary_error:.1e} relative (target {2 * check.tolerance:.1e}: "
+                  "the table's and the runtime's own)")
         with atomic_path(out / f"{name}_fmu_model.npz") as tmp_npz:
             statespace.save(reduced, tmp_npz)
         stage("validating the FMU in the time domain against the full model")

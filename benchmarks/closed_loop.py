@@ -6,7 +6,7 @@ cut at the suspension (the contact inside the native wheelset FMU), each at its 
                                      [--suspension-step H] [--time T] [--fmpy-time T]
                                      [--backend pythonfmu|native ...]
                                      [--components pythonfmu|native ...]
-                                     [--cut contact|suspension ...]
+                                     [--cut contact|suspension ...] [--repeat N]
 
 For each case the package is built (free wheelset FMU of that backend, with its contact
 inside when cut at the suspension; the component FMUs, pythonfmu or native; the SSP),
@@ -18,7 +18,7 @@ libcosim's own loop, ``simulate_until`` with its time-series observer on the con
 forces, as a co-simulation that records in C runs; the same on one core; and fmpy's SSP
 simulation over ``--fmpy-time``, default 0.02 s), with the steps per second, the
 contact forces' largest difference from the monolithic loop on the same samples
-(relative to each force's peak), and the time of the monolithic finite-element
+(relative to each force's peak; libcosim's own loop: the median of ``--repeat`` runs), and the time of the monolithic finite-element
 reference (numpy, exact), for scale.  Steps: 1e-5 s cut at the contact (the
 description's, 3 % contact forces), 2e-4 s at the suspension (3 %, with its rails'
 chords and extrapolated suspension forces, docs/coupling.md).  Ratios within one run are
@@ -159,6 +159,20 @@ def one_processor_preload(work: Path) -> Path | None:
     return library if done.returncode == 0 else None
 
 
+#: A run of libcosim's own loop longer than this [s] is not repeated (the noise of a
+#: shared machine is small beside it).
+REPEAT_BELOW = 5.0
+
+
+def median_run(job: dict, work: Path, repeat: int, preload: Path | None = None) -> dict:
+    """:func:`run_child` ``repeat`` times (once if the first takes over
+    :data:`REPEAT_BELOW`); the run of the median wall time."""
+    runs = [run_child(job, work, preload)]
+    if runs[0]["wall"] < REPEAT_BELOW:
+        runs += [run_child(job, work, preload) for _ in range(repeat - 1)]
+    return sorted(runs, key=lambda r: r["wall"])[len(runs) // 2]
+
+
 def run_child(job: dict, work: Path, preload: Path | None = None) -> dict:
     job_file = work / f"job_{len(list(work.glob('job_*.json')))}.json"
     job_file.write_text(json.dumps(job))
@@ -204,6 +218,8 @@ def main() -> int:
                         help="default: both")
     parser.add_argument("--components", action="append", choices=("pythonfmu", "native"),
                         help="component FMUs (default: both)")
+    parser.add_argument("--repeat", type=int, default=5,
+                        help="runs of libcosim's own loop, the median reported (default 5)")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -238,8 +254,8 @@ def main() -> int:
             error = contact_force_error(desc, result["names"], np.load(out), step)
             series_job = dict(description=args.description, ssp=str(ssp), step=step,
                               time=args.time, cut=cut, series=True)
-            fast = run_child(series_job, work)
-            one = run_child(series_job, work, preload) if preload else None
+            fast = median_run(series_job, work, args.repeat)
+            one = median_run(series_job, work, args.repeat, preload) if preload else None
             in_fmpy = run_child(dict(description=args.description, ssp=str(ssp), step=step,
                                      time=args.fmpy_time, cut=cut, fmpy=True), work)
             per_second = result["wall"] / args.time

@@ -946,11 +946,13 @@ def _(r):
     return percent(_contact_error(r))
 
 
-@group("suspension-cut", 25)
+@group("suspension-cut", 40)
 def _suspension_cut(sources: Sources) -> SimpleNamespace:
     """What `wheelset system study --cut suspension` computes: the loop cut at the
     primary suspension, the contact inside the wheelset FMU (its default steps and
-    time), its stable step at the loop's speed and that step's c/k scaling."""
+    time), its stable step at the loop's speed; the same with the suspension forces
+    passed as they are (no extrapolation), that step's c/k scaling; and the error at
+    2e-4 s by extrapolation."""
     from wheelset.cli.system import STUDY_STEPS
     from wheelset.vehicle import coupled, coupling_study, embedded_contact
 
@@ -960,15 +962,30 @@ def _suspension_cut(sources: Sources) -> SimpleNamespace:
     wheelset = coupled.reduced_wheelset(inside, desc.omega)
     found = coupling_study.step_convergence(wheelset, desc, STUDY_STEPS["suspension"], 0.02)
     study = coupling_study.stability_study(wheelset, desc.loop)
+    plain = dataclasses.replace(desc, extrapolation=0.0)
+    plain_study = coupling_study.stability_study(wheelset, plain.loop)
     ratios = {}
     for key, change in (("damping", "damping_x"), ("stiffness", "stiffness_x")):
         suspensions = {b: dataclasses.replace(p, **{change: 2 * getattr(p, change)})
-                       for b, p in desc.suspensions.items()}
+                       for b, p in plain.suspensions.items()}
         other = coupling_study.stability_study(
-            wheelset, dataclasses.replace(desc.loop, suspensions=suspensions))
-        ratios[key] = other.bisection.step / study.bisection.step
-    return SimpleNamespace(desc=desc, found=found, study=study, ratios=ratios,
+            wheelset, dataclasses.replace(plain, suspensions=suspensions).loop)
+        ratios[key] = other.bisection.step / plain_study.bisection.step
+    by_extrapolation = {}
+    for steps in EXTRAPOLATIONS:
+        d = dataclasses.replace(desc, extrapolation=steps)
+        errors = coupling_study.step_convergence(wheelset, d, (TARGET_STEP,), 0.02).errors[0]
+        by_extrapolation[steps] = (errors, coupling_study.stability_study(
+            wheelset, d.loop).bisection.step)
+    return SimpleNamespace(desc=desc, found=found, study=study, plain=plain_study,
+                           ratios=ratios, by_extrapolation=by_extrapolation,
                            groups=tuple(coupling_study.COLUMN_GROUPS))
+
+
+#: The suspension cut's step of the issue's target, twenty times the contact cut's [s].
+TARGET_STEP = 2e-4
+#: Extrapolations [communication steps] of the table of the suspension cut.
+EXTRAPOLATIONS = (0.0, 0.5, 1.0, 1.5, 2.0)
 
 
 @figure("cut-accuracy-table", "suspension-cut", EXACT)
@@ -983,6 +1000,16 @@ def _figure_table(r) -> str:
     return "\n".join(lines)
 
 
+@figure("cut-extrapolation-table", "suspension-cut", EXACT)
+def _(r):
+    lines = ["| extrapolation [steps] | " + " | ".join(r.groups) + " | largest stable step [s] |",
+             "|---:|" + "---:|" * (len(r.groups) + 1)]
+    for steps, (errors, stable) in r.by_extrapolation.items():
+        lines.append(f"| {steps:g} | " + " | ".join(f"{errors[g]:.2e}" for g in r.groups)
+                     + f" | {stable:.3g} |")
+    return "\n".join(lines)
+
+
 @figure("cut-order", "suspension-cut", EXACT)
 def _(r):
     return f"{r.found.order:.2f}"
@@ -990,8 +1017,14 @@ def _(r):
 
 @figure("cut-contact-error", "suspension-cut", EXACT)
 def _(r):
-    """The contact forces' error at 1e-4 s, ten times the contact cut's step."""
-    return percent(r.found.errors[r.found.steps.index(1e-4)]["contact forces"])
+    """The contact forces' error at 2e-4 s, twenty times the contact cut's step."""
+    return f"{100 * r.found.errors[r.found.steps.index(TARGET_STEP)]['contact forces']:.1f} %"
+
+
+@figure("cut-plain-contact-error", "suspension-cut", EXACT)
+def _(r):
+    """The same with the suspension forces passed as they are."""
+    return f"{100 * r.by_extrapolation[0.0][0]['contact forces']:.1f} %"
 
 
 @figure("cut-step", "suspension-cut", EXACT)
@@ -999,9 +1032,14 @@ def _(r):
     return f"{r.study.bisection.step:.2e}"
 
 
+@figure("cut-plain-step", "suspension-cut", EXACT)
+def _(r):
+    return f"{r.plain.bisection.step:.2e}"
+
+
 @figure("cut-delay-limit", "suspension-cut", EXACT)
 def _(r):
-    return f"`2 c_x/(3 k_x) = {e(r.study.delay_limits[r.study.limiting], 3)} s`"
+    return f"`2 c_x/(3 k_x) = {e(r.plain.delay_limits[r.plain.limiting], 3)} s`"
 
 
 @figure("cut-damping-ratio", "suspension-cut", EXACT)

@@ -45,6 +45,10 @@ def add_system_command(subparsers) -> None:
                                           "build/NAME_suspension.ssp cut at the "
                                           "suspension; its FMUs in build/NAME/ beside)")
     add_cut(b)
+    b.add_argument("--step", type=positive_float,
+                   help="communication step [s]: the package's, and the wheelset FMU's "
+                        "default step (default: the file's; cut at the suspension, 2e-4 "
+                        "gives 3 %% contact forces)")
     r = add_command(sub, "run", run_run, help="build if needed, run, write CSV and plots")
     r.add_argument("description", nargs="?", default=default)
     r.add_argument("--master", choices=MASTERS, default="libcosim",
@@ -136,6 +140,7 @@ def _stale(target: Path, desc: system.SystemDescription) -> bool:
 
 def run_build(args) -> int:
     desc = described(args)
+    desc = dataclasses.replace(desc, step=args.step or desc.step)
     target = Path(args.output or Path("build") / f"{package_name(desc)}.ssp")
     print(_package(desc, target, args.backend, stages_of(args), args.components))
     return 0

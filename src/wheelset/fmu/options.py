@@ -143,6 +143,46 @@ class TableCheck:
     worst_error: float  #: over the fine grid, relative
     speeds: int  #: grid size
     binary_error: float = math.nan  #: native: the compiled binary's steps, relative
+    #: What the table was held to: the target, or :data:`REFERENCE_MARGIN` times the
+    #: exact step's own accuracy where that is worse (:func:`reference_accuracy`).
+    tolerance: float = stepping.TABLE_TOLERANCE
+
+
+#: Speeds, as fractions of ``speed_max``, at which :func:`reference_accuracy` looks.
+REFERENCE_SPEEDS = np.linspace(-1.0, 1.0, 5)
+#: A table is held to this many times :func:`reference_accuracy` where that exceeds the
+#: target: twice for the table's own error beside the reference's, and twice again
+#: because the estimate samples 5 speeds and the check 2001 (the wheelset on its
+#: contact at 2e-4 s: 5.1e-13 sampled, the check's worst 1.5e-12).
+REFERENCE_MARGIN = 4.0
+
+
+def reference_accuracy(reduced: ReducedModel, h: float) -> float:
+    """How well the exact step at ``h`` [s] is known: the largest difference
+    (:func:`~wheelset.reduction.stepping.table_error`) between scipy's exponential of
+    the augmented step matrix ``M`` and the cube of its exponential of ``M / 3``, two
+    roundings of the same exact step, at :data:`REFERENCE_SPEEDS`.
+
+    Scaling and squaring loses about one more bit for every doubling of ``|M|``; with a
+    contact of 1e9 N/m inside, ``|M|`` is some 1e6 at 2e-4 s and the two disagree by
+    some 1e-12 (measured 8.7e-13, growing with ``h``), while a wheelset without one
+    agrees to round-off.  A table cannot be checked more closely than that.
+    """
+    import scipy.linalg as sla
+
+    A0, A1, B, N = reduced.A0, reduced.A1, reduced.B, reduced.input_ramps()
+    n, m = B.shape
+    worst = 0.0
+    for fraction in REFERENCE_SPEEDS:
+        M = np.zeros((n + m, n + m))
+        M[:n, :n] = (A0 + fraction * reduced.speed_max * A1) * h
+        M[:n, n:] = B * h
+        if N is not None:
+            M[n:, n:] = N * h
+        once = sla.expm(M)[:n]
+        thirds = np.linalg.matrix_power(sla.expm(M / 3.0), 3)[:n]
+        worst = max(worst, stepping.table_error(thirds, once, n))
+    return worst
 
 
 @limited_blas
@@ -150,7 +190,8 @@ def checked_table(reduced: ReducedModel, h: float, grid: int = TABLE_GRID,
                   tolerance: float = stepping.TABLE_TOLERANCE) -> TableCheck:
     """The lowest-degree speed table at step ``h`` [s] whose every step over a fine grid
     of ``grid`` speeds in ``[-speed_max, speed_max]`` equals the exact step
-    to ``tolerance`` relative.
+    to ``tolerance`` relative, or to :data:`REFERENCE_MARGIN` times the exact step's own
+    accuracy (:func:`reference_accuracy`) where that is the larger.
 
     Raises
     ------
@@ -158,6 +199,7 @@ def checked_table(reduced: ReducedModel, h: float, grid: int = TABLE_GRID,
         When no degree up to the runtime's largest meets it.
     """
     A0, A1, B, N = reduced.A0, reduced.A1, reduced.B, reduced.input_ramps()
+    tolerance = max(tolerance, REFERENCE_MARGIN * reference_accuracy(reduced, h))
     speeds = np.linspace(-reduced.speed_max, reduced.speed_max, grid)
     degree, worst = stepping.TABLE_DEGREE, float("nan")
     while degree <= stepping.TABLE_MAX_DEGREE:
@@ -167,7 +209,8 @@ def checked_table(reduced: ReducedModel, h: float, grid: int = TABLE_GRID,
             break
         worst = table.error(A0, A1, B, speeds, ramps=N)
         if worst <= tolerance:
-            return TableCheck(table=table, worst_error=worst, speeds=len(speeds))
+            return TableCheck(table=table, worst_error=worst, speeds=len(speeds),
+                              tolerance=tolerance)
         degree = table.degree + 2
     raise FmuBuildError(f"speed table at h = {h:g} s: no Chebyshev degree up to "
                         f"{stepping.TABLE_MAX_DEGREE} gives every step over {grid} speeds to "

@@ -629,6 +629,6 @@ def build_native_fmu(reduced: ReducedModel, target: str | Path, description: str
             if "linux64" in binaries and sys.platform == "linux" and host_platform.machine() in (
                     "x86_64", "AMD64"):
                 binary = check_binary_steps(tmp_fmu, reduced, step, limit,
-                                            tolerance=2 * native.table_tolerance)
+                                            tolerance=2 * check.tolerance)
                 check = replace(check, binary_error=binary.worst_error)
     return Path(target), check

@@ -14,7 +14,27 @@
 
 typedef struct {
     Profile vertical, lateral;
+    /* The rail's position at the last (t, s) it was computed at: the chord's far end is
+     * the next step's position when the step is the chord's span (the same sums, the
+     * same doubles), so each step sums the profiles once instead of twice. */
+    bool known;
+    double known_t, known_s, known_y, known_z;
 } Rail;
+
+/* (r_y, r_z) at time t and travel s. */
+static void rail_position(Rail *rail, const ModelInstance *instance, double t, double s,
+                          double *r_y, double *r_z) {
+    if (rail->known && rail->known_t == t && rail->known_s == s) {
+        *r_y = rail->known_y;
+        *r_z = rail->known_z;
+        return;
+    }
+    const double T = REAL_OF(pulse_duration);
+    *r_y = profile_at(&rail->lateral, s) + hann(REAL_OF(pulse_lateral), T, t);
+    *r_z = profile_at(&rail->vertical, s) + hann(REAL_OF(pulse_vertical), T, t);
+    rail->known = true;
+    rail->known_t = t, rail->known_s = s, rail->known_y = *r_y, rail->known_z = *r_z;
+}
 
 Status component_start(ModelInstance *instance) {
     component_free(instance);
@@ -25,6 +45,7 @@ Status component_start(ModelInstance *instance) {
         return StatusError;
     }
     instance->own = rail;
+    rail->known = false;
     const char *problem = profile_build(
         &instance->host, &rail->vertical, REAL_OF(spectrum_vertical), REAL_OF(wavelength_min),
         REAL_OF(wavelength_max), INTEGER_OF(harmonics), INTEGER_OF(seed_vertical),
@@ -53,24 +74,23 @@ Status component_start(ModelInstance *instance) {
 }
 
 Status component_outputs(ModelInstance *instance) {
-    const Rail *rail = instance->own;
+    Rail *rail = instance->own;
     if (rail == NULL) return StatusOK; /* not initialized: the starts */
     const double t = instance->values.time, s = instance->values.distance;
     const double T = REAL_OF(pulse_duration);
     const double V = -REAL_OF(omega) * REAL_OF(rolling_radius);
-    const double r_y = profile_at(&rail->lateral, s) + hann(REAL_OF(pulse_lateral), T, t);
-    const double r_z = profile_at(&rail->vertical, s) + hann(REAL_OF(pulse_vertical), T, t);
+    double r_y, r_z;
+    rail_position(rail, instance, t, s, &r_y, &r_z);
     const double tau = REAL_OF(rate_chord);
     double rate_y, rate_z;
     if (tau == 0.0) {
         rate_y = profile_slope(&rail->lateral, s) * V + hann_rate(REAL_OF(pulse_lateral), T, t);
         rate_z = profile_slope(&rail->vertical, s) * V + hann_rate(REAL_OF(pulse_vertical), T, t);
     } else { /* the same operations as Rail.chord */
-        const double ahead = s + V * tau, later = t + tau;
-        rate_y = (profile_at(&rail->lateral, ahead) + hann(REAL_OF(pulse_lateral), T, later) -
-                  r_y) / tau;
-        rate_z = (profile_at(&rail->vertical, ahead) + hann(REAL_OF(pulse_vertical), T, later) -
-                  r_z) / tau;
+        double y_ahead, z_ahead;
+        rail_position(rail, instance, t + tau, s + V * tau, &y_ahead, &z_ahead);
+        rate_y = (y_ahead - r_y) / tau;
+        rate_z = (z_ahead - r_z) / tau;
     }
     REAL_OF(r_y) = r_y;
     REAL_OF(r_z) = r_z;
