@@ -7,6 +7,7 @@ cut at the suspension (the contact inside the native wheelset FMU), each at its 
                                      [--backend pythonfmu|native ...]
                                      [--components pythonfmu|native ...]
                                      [--cut contact|suspension ...] [--repeat N]
+                                     [--own-time T]
 
 For each case the package is built (free wheelset FMU of that backend, with its contact
 inside when cut at the suspension; the component FMUs, pythonfmu or native; the SSP),
@@ -18,7 +19,8 @@ libcosim's own loop, ``simulate_until`` with its time-series observer on the con
 forces, as a co-simulation that records in C runs; the same on one core; and fmpy's SSP
 simulation over ``--fmpy-time``, default 0.02 s), with the steps per second, the
 contact forces' largest difference from the monolithic loop on the same samples
-(relative to each force's peak; libcosim's own loop: the median of ``--repeat`` runs), and the time of the monolithic finite-element
+(relative to each force's peak; libcosim's own loop, where a run of ``--time`` takes
+under 5 s: the median of ``--repeat`` runs of ``--own-time``), and the time of the monolithic finite-element
 reference (numpy, exact), for scale.  Steps: 1e-5 s cut at the contact (the
 description's, 3 % contact forces), 2e-4 s at the suspension (3 %, with its rails'
 chords and extrapolated suspension forces, docs/coupling.md).  Ratios within one run are
@@ -164,13 +166,18 @@ def one_processor_preload(work: Path) -> Path | None:
 REPEAT_BELOW = 5.0
 
 
-def median_run(job: dict, work: Path, repeat: int, preload: Path | None = None) -> dict:
-    """:func:`run_child` ``repeat`` times (once if the first takes over
-    :data:`REPEAT_BELOW`); the run of the median wall time."""
-    runs = [run_child(job, work, preload)]
-    if runs[0]["wall"] < REPEAT_BELOW:
-        runs += [run_child(job, work, preload) for _ in range(repeat - 1)]
-    return sorted(runs, key=lambda r: r["wall"])[len(runs) // 2]
+def median_run(job: dict, work: Path, repeat: int, longer: float,
+               preload: Path | None = None) -> dict:
+    """The wall time per simulated second [s] of libcosim's own loop: one run of
+    ``job``; if it takes less than :data:`REPEAT_BELOW`, the median of ``repeat`` runs of
+    ``longer`` simulated seconds instead (a short run's first steps, the observer's
+    first allocations, weigh on it)."""
+    first = run_child(job, work, preload)
+    if first["wall"] >= REPEAT_BELOW:
+        return first["wall"] / job["time"]
+    job = dict(job, time=max(longer, job["time"]))
+    walls = sorted(run_child(job, work, preload)["wall"] for _ in range(repeat))
+    return walls[len(walls) // 2] / job["time"]
 
 
 def run_child(job: dict, work: Path, preload: Path | None = None) -> dict:
@@ -220,6 +227,8 @@ def main() -> int:
                         help="component FMUs (default: both)")
     parser.add_argument("--repeat", type=int, default=5,
                         help="runs of libcosim's own loop, the median reported (default 5)")
+    parser.add_argument("--own-time", type=float, default=5.0,
+                        help="simulated time of those runs [s] (default 5)")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -254,8 +263,9 @@ def main() -> int:
             error = contact_force_error(desc, result["names"], np.load(out), step)
             series_job = dict(description=args.description, ssp=str(ssp), step=step,
                               time=args.time, cut=cut, series=True)
-            fast = median_run(series_job, work, args.repeat)
-            one = median_run(series_job, work, args.repeat, preload) if preload else None
+            fast = median_run(series_job, work, args.repeat, args.own_time)
+            one = (median_run(series_job, work, args.repeat, args.own_time, preload)
+                   if preload else None)
             in_fmpy = run_child(dict(description=args.description, ssp=str(ssp), step=step,
                                      time=args.fmpy_time, cut=cut, fmpy=True), work)
             per_second = result["wall"] / args.time
@@ -266,10 +276,9 @@ def main() -> int:
                   f"{1e3 * result['wall'] / result['steps']:.3f} ms a step, 5 FMUs); "
                   f"contact forces within {100 * error:.1f} % of the monolithic loop; "
                   f"libcosim's own loop (simulate_until, time-series observer): "
-                  f"{fast['wall'] / args.time:.3f} s per simulated second, real-time factor "
-                  f"{args.time / fast['wall']:.3g}; "
-                  + (f"on one core: {one['wall'] / args.time:.3f} s per simulated second, "
-                     f"real-time factor {args.time / one['wall']:.3g}; " if one else "")
+                  f"{fast:.3f} s per simulated second, real-time factor {1 / fast:.3g}; "
+                  + (f"on one core: {one:.3f} s per simulated second, "
+                     f"real-time factor {1 / one:.3g}; " if one else "")
                   + "fmpy's SSP simulation: "
                   f"{in_fmpy['wall'] / args.fmpy_time:.2f} s per simulated second")
     times = args.step * np.arange(int(round(args.time / args.step)) + 1)

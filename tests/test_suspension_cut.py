@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from fmu_helpers import SYSTEM_RUNNER, run_scenario
 
-from wheelset.vehicle import coupled, coupling_study, embedded_contact, system
+from wheelset.vehicle import coupled, coupling_study, embedded_contact, system, track
 from wheelset.vehicle.system import History
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -243,6 +243,59 @@ def test_suspension_cut_plumbing(cut_package, inside, desc, tmp_path, master, in
                                            initial="zero" if initial == "rail" else "rail")
     assert max(np.abs(history[nm][:n] - other[nm][:n]).max() / np.abs(other[nm]).max()
                for nm in implied.names) > 1e-6
+
+
+def test_omsimulator_runs_the_suspension_cut(cut_package, inside, desc, tmp_path):
+    """OMSimulator, a third-party SSP host whose master passes values in the
+    dependencies' order, runs the package cut at the suspension with its bindings (the
+    rails' chords over the step, the suspensions' extrapolation over 1.5 steps): every
+    recorded output equals, to 1e-9 of its peak, the discrete-time system of that order,
+    in which each suspension extrapolates from the law at the communication point
+    before with the inputs it held over the last step (``wheelset.vehicle.cosim``); the
+    Jacobi order differs well above.  OMSimulator ends with a short step (its time, a
+    sum of steps, falls short of the stop time), so its last suspension forces
+    extrapolate from the point just before: ``L(y_n) + 1.5 (L(y_n) - L(y_{n-1}))``,
+    checked as such."""
+    from third_party import run_omsimulator
+
+    d = dataclasses.replace(desc, step=STEP, stop_time=0.01)
+    result = tmp_path / "omsimulator.csv"
+    run = run_omsimulator([f"--stopTime={d.stop_time!r}", f"--resultFile={result}",
+                           str(cut_package["ssp"])], tmp_path, result,
+                          f"{d.name}.{d.name}.")
+    wheelset = coupled.reduced_wheelset(inside, d.omega)
+    implied = coupling_study.implied_history(wheelset, d, order="sorted")
+    n = len(implied.time)
+    assert np.allclose(run.time[1:n + 1], implied.time, rtol=1e-9)
+    got = np.column_stack([run[name][1:n + 1] for name in implied.names])
+    for bearing, params in d.loop.suspensions.items():
+        law = track.suspension_law(params)
+        d_, v_ = ([implied[f"wheelset.{q}_{bearing}_{a}"][-2:] for a in "xyz"] for q in "dv")
+        before, now = (track.suspension_force(law, [x[i] for x in d_], [x[i] for x in v_])
+                       for i in (0, 1))
+        last = track.extrapolated(now, before, params.extrapolation)
+        for i, axis in enumerate("xyz"):
+            name = f"{system.suspension_element(bearing)}.F_{axis}"
+            assert abs(got[-1, implied.names.index(name)] - last[i]) < 1e-9 * np.abs(
+                implied[name]).max(), name
+    got, implied = got[:-1], implied_rows(implied, n - 1)
+    worst, where = 0.0, ""
+    for j, name in enumerate(implied.names):
+        err = np.abs(got[:, j] - implied[name]).max() / np.abs(implied[name]).max()
+        if err > worst:
+            worst, where = err, name
+    print(f"\nOMSimulator: largest difference from the implied system {worst:.2e} ({where})")
+    # the table's steps against exact ones, 100 of them, and 12 significant digits in
+    # the result file
+    assert worst < 1e-9, where
+    jacobi = implied_rows(coupling_study.implied_history(wheelset, d, order="jacobi"), n - 1)
+    assert max(np.abs(got[:, j] - jacobi[name]).max() / np.abs(jacobi[name]).max()
+               for j, name in enumerate(implied.names)) > 1e-6
+
+
+def implied_rows(history: History, n: int) -> History:
+    """The first ``n`` rows of ``history``."""
+    return History(history.time[:n], history.names, history.values[:n])
 
 
 def test_suspension_cut_converges_to_the_monolithic_loop(inside, desc):

@@ -42,7 +42,17 @@ laws at ``t_{k+1}`` itself, one step less late::
 
       w_{k+1} = K_y y_{k+1} + K_r u(t_{k+1})
 
-and it starts from the rail's force at ``t = 0`` as libcosim does.
+and it starts from the rail's force at ``t = 0`` as libcosim does.  It reads an output
+that depends on an input after setting that input: the contact forces of a wheelset
+with its contact inside are of the new rail, ``y_{k+1} = C x_{k+1} + D w_{k+1}``.
+
+Cut at the suspension, the rails give their chord over the step
+(:meth:`~wheelset.vehicle.track.Rail.chord`) and each suspension extrapolates its law
+from the communication point before (:func:`~wheelset.vehicle.track.extrapolated`): with
+``L_k`` the law at ``t_{k+1}`` of the inputs held over step ``k``, the force read is
+``L_k + e (L_k - L_{k-1})`` (in the dependencies' order, the law of the new inputs
+against ``L_{k-1}``), which makes the step matrix's state three steps deep
+(:func:`step_matrix`).
 """
 
 from __future__ import annotations
@@ -293,10 +303,14 @@ def simulate(wheelset: LinearSystem, loop: Loop, h: float, steps: int,
         x = Ad @ x + Bd @ w
         y_new = C @ x + D @ (at_end @ w)  # read after the step
         before, end = end, fb.Ky @ held + fb.Kr @ rail[k + 1]
-        # the forces read after step k: from the outputs the components held during it,
-        # or, passed in the dependencies' order, from the wheelset's new outputs
-        now = fb.Ky @ y_new + fb.Kr @ rail[k + 1] if order == "sorted" else end
-        w = fb.extrapolated(now, before)
+        if order == "sorted":
+            # the forces from the wheelset's new outputs (none of which the components
+            # read depends on an input: feedback()); the outputs that do, the contact
+            # forces of a wheelset with its contact inside, read after the new rail is set
+            w = fb.extrapolated(fb.Ky @ y_new + fb.Kr @ rail[k + 1], before)
+            y_new = C @ x + D @ w
+        else:  # the forces read after step k: from the outputs held during it
+            w = fb.extrapolated(end, before)
         held = y_new
         outputs.append(y_new)
         forces.append(w[rows])
