@@ -20,7 +20,7 @@ forces, as a co-simulation that records in C runs; the same on one core; and fmp
 simulation over ``--fmpy-time``, default 0.02 s), with the steps per second, the
 contact forces' largest difference from the monolithic loop on the same samples
 (relative to each force's peak; libcosim's own loop, where a run of ``--time`` takes
-under 5 s: the median of ``--repeat`` runs of ``--own-time``), and the time of the monolithic finite-element
+under 5 s: the median and the best of ``--repeat`` runs of ``--own-time``), and the time of the monolithic finite-element
 reference (numpy, exact), for scale.  Steps: 1e-5 s cut at the contact (the
 description's, 3 % contact forces), 2e-4 s at the suspension (3 %, with its rails'
 chords and extrapolated suspension forces, docs/coupling.md).  Ratios within one run are
@@ -167,17 +167,18 @@ REPEAT_BELOW = 5.0
 
 
 def median_run(job: dict, work: Path, repeat: int, longer: float,
-               preload: Path | None = None) -> dict:
-    """The wall time per simulated second [s] of libcosim's own loop: one run of
-    ``job``; if it takes less than :data:`REPEAT_BELOW`, the median of ``repeat`` runs of
-    ``longer`` simulated seconds instead (a short run's first steps, the observer's
-    first allocations, weigh on it)."""
+               preload: Path | None = None) -> tuple[float, float]:
+    """``(median, best)`` wall time per simulated second [s] of libcosim's own loop: one
+    run of ``job`` (both the same); if it takes less than :data:`REPEAT_BELOW`, over
+    ``repeat`` runs of ``longer`` simulated seconds instead (a short run's first steps,
+    the observer's first allocations, weigh on it; the best is the run least disturbed
+    by the machine's other work)."""
     first = run_child(job, work, preload)
     if first["wall"] >= REPEAT_BELOW:
-        return first["wall"] / job["time"]
+        return (first["wall"] / job["time"],) * 2
     job = dict(job, time=max(longer, job["time"]))
-    walls = sorted(run_child(job, work, preload)["wall"] for _ in range(repeat))
-    return walls[len(walls) // 2] / job["time"]
+    walls = sorted(run_child(job, work, preload)["wall"] / job["time"] for _ in range(repeat))
+    return walls[len(walls) // 2], walls[0]
 
 
 def run_child(job: dict, work: Path, preload: Path | None = None) -> dict:
@@ -276,9 +277,10 @@ def main() -> int:
                   f"{1e3 * result['wall'] / result['steps']:.3f} ms a step, 5 FMUs); "
                   f"contact forces within {100 * error:.1f} % of the monolithic loop; "
                   f"libcosim's own loop (simulate_until, time-series observer): "
-                  f"{fast:.3f} s per simulated second, real-time factor {1 / fast:.3g}; "
-                  + (f"on one core: {one:.3f} s per simulated second, "
-                     f"real-time factor {1 / one:.3g}; " if one else "")
+                  f"{fast[0]:.3f} s per simulated second (best {fast[1]:.3f}), real-time "
+                  f"factor {1 / fast[0]:.3g}; "
+                  + (f"on one core: {one[0]:.3f} s per simulated second (best {one[1]:.3f}), "
+                     f"real-time factor {1 / one[0]:.3g}; " if one else "")
                   + "fmpy's SSP simulation: "
                   f"{in_fmpy['wall'] / args.fmpy_time:.2f} s per simulated second")
     times = args.step * np.arange(int(round(args.time / args.step)) + 1)
