@@ -977,9 +977,36 @@ def _suspension_cut(sources: Sources) -> SimpleNamespace:
         errors = coupling_study.step_convergence(wheelset, d, (TARGET_STEP,), 0.02).errors[0]
         by_extrapolation[steps] = (errors, coupling_study.stability_study(
             wheelset, d.loop).bisection.step)
+    sampled = {h: _rate_at_sample_error(wheelset, dataclasses.replace(desc, step=h,
+                                                                      stop_time=0.02))
+               for h in (2 * TARGET_STEP, TARGET_STEP, TARGET_STEP / 2)}
     return SimpleNamespace(desc=desc, found=found, study=study, plain=plain_study,
-                           ratios=ratios, by_extrapolation=by_extrapolation,
+                           ratios=ratios, by_extrapolation=by_extrapolation, sampled=sampled,
                            groups=tuple(coupling_study.COLUMN_GROUPS))
+
+
+def _rate_at_sample_error(wheelset, desc) -> float:
+    """The contact forces' difference from the monolithic loop of the implied system cut
+    at the suspension, its damper term's rail rate (the chord of the step before each
+    sample) replaced by the rail's rate at the sample: what of the difference is that
+    sampling."""
+    from wheelset.vehicle import coupling_study, system, track
+
+    run = coupling_study.implied_history(wheelset, desc)
+    reference = system.monolithic_history(desc, run.time)
+    h, values = desc.step, run.values.copy()
+    for wheel, params in desc.loop.contacts.items():
+        rail, law = track.contact_rail(params)
+        speed = track.travel_speed(desc.omega, params.rolling_radius)
+        s = np.cumsum(np.full(len(run.time), speed * h))  # the travel, summed as the FMU does
+        held = rail.chord(run.time - h, s - speed * h, speed, h)
+        change = rail.rate(run.time, s, speed) - held
+        for i, axis in enumerate("yz"):
+            values[:, run.names.index(f"wheelset.F_rail_{wheel}_{axis}")] += (
+                law.damping[i + 1] * change[:, i])
+    names = [n for n in run.names if n.startswith("wheelset.F_rail_")]
+    return coupling_study.difference(system.History(run.time, run.names, values),
+                                     reference, names)
 
 
 #: The suspension cut's step of the issue's target, twenty times the contact cut's [s].
@@ -1025,6 +1052,18 @@ def _(r):
 def _(r):
     """The same with the suspension forces passed as they are."""
     return f"{100 * r.by_extrapolation[0.0][0]['contact forces']:.1f} %"
+
+
+@figure("cut-sampled-error", "suspension-cut", EXACT)
+def _(r):
+    return f"{100 * r.sampled[TARGET_STEP]:.1f} %"
+
+
+@figure("cut-sampled-order", "suspension-cut", EXACT)
+def _(r):
+    from wheelset.vehicle import coupling_study
+
+    return f"{coupling_study.observed_order(list(r.sampled), list(r.sampled.values())):.1f}"
 
 
 @figure("cut-step", "suspension-cut", EXACT)
