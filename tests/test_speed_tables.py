@@ -91,6 +91,28 @@ def test_default_model_table_at_the_default_step(reduced_for_fmu):  # noqa: F811
         assert table_error(check.table.matrices(speed), phi, r.n_states) < 1e-12
 
 
-def test_a_table_missing_its_tolerance_fails_the_build(reduced_for_fmu):  # noqa: F811
+def test_a_table_missing_its_tolerance_fails_the_build(reduced_for_fmu,  # noqa: F811
+                                                      monkeypatch):
+    """A tolerance no table meets fails the build, naming the step (the exact step's own
+    accuracy, which would raise the tolerance to what can be checked, set aside)."""
+    import wheelset.fmu.options as options
+
+    monkeypatch.setattr(options, "reference_accuracy", lambda reduced, h: 0.0)
     with pytest.raises(FmuBuildError, match="speed table at h = 0.0001 s"):
         checked_table(reduced_for_fmu, 1e-4, grid=11, tolerance=1e-18)
+
+
+def test_a_tolerance_below_what_the_exact_step_is_known_to_is_raised(reduced_for_fmu):  # noqa: F811
+    """The wheelset's exact step is known to round-off (scipy's exponential and the cube
+    of its exponential of a third agree to some 1e-13 at 1e-4 s), so its table is held
+    to 1e-12; a tolerance of 1e-18 is raised to four times that agreement, and the
+    table meets it."""
+    from wheelset.fmu.options import REFERENCE_MARGIN, reference_accuracy
+    from wheelset.reduction.stepping import TABLE_TOLERANCE
+
+    accuracy = reference_accuracy(reduced_for_fmu, 1e-4)
+    assert 1e-16 < accuracy < TABLE_TOLERANCE / REFERENCE_MARGIN
+    assert checked_table(reduced_for_fmu, 1e-4, grid=11).tolerance == TABLE_TOLERANCE
+    check = checked_table(reduced_for_fmu, 1e-4, grid=11, tolerance=1e-18)
+    assert check.tolerance == pytest.approx(REFERENCE_MARGIN * accuracy)
+    assert check.worst_error <= check.tolerance

@@ -362,6 +362,23 @@ def test_suspension_cut_stable_step_is_the_suspension_delay_limit(inside, desc):
         assert abs(ratio / expected - 1) < 0.1, change
 
 
+def test_contact_inside_table_is_held_to_what_its_exact_step_is_known_to(inside):
+    """With the 1e9 N/m contact inside, the exact step's two roundings (scipy's
+    exponential and the cube of its exponential of a third) differ by more than 1e-13
+    and more so at larger steps (scaling and squaring, one more squaring per doubling):
+    at 2e-4 s the table is held to four times that, above 1e-12, and meets it."""
+    from wheelset.fmu.options import REFERENCE_MARGIN, checked_table, reference_accuracy
+    from wheelset.reduction.stepping import TABLE_TOLERANCE
+
+    accuracy = {h: reference_accuracy(inside, h) for h in (1e-4, 2e-4, 4e-4)}
+    print(f"\nthe exact step's own accuracy: {accuracy}")
+    assert accuracy[1e-4] > 1e-13 and accuracy[4e-4] > 2 * accuracy[1e-4]
+    check = checked_table(inside, 2e-4, grid=101)
+    assert check.tolerance == pytest.approx(REFERENCE_MARGIN * accuracy[2e-4])
+    assert check.tolerance > TABLE_TOLERANCE
+    assert check.worst_error <= check.tolerance
+
+
 def test_cut_is_validated():
     """A cut other than the two, or the suspension cut with the rolling contact, is
     refused naming the entry."""
