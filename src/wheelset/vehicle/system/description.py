@@ -32,7 +32,11 @@ FMU (``build_fmu.py --supports free --contact linear``,
 ``r_{wheel}_{y,z}``, ``r_rate_{wheel}_{y,z}`` and gives the contact forces
 ``F_rail_{wheel}_{y,z}``; the rail comes from ``rail_{wheel}``, the contact component
 with its springs and dampers at zero (:data:`RAIL_ONLY_ZEROS`): out ``r_y, r_z,
-r_rate_y, r_rate_z``.  Only the suspension is then coupled by the master.
+r_rate_y, r_rate_z``, the rate being its chord over the communication step
+(``rate_chord``).  Only the suspension is then coupled by the master, and each
+suspension extrapolates its force over the description's ``extrapolation``
+communication steps (default 1.5 cut at the suspension, 0 at the contact;
+:func:`coupling_parameters`).
 """
 
 from __future__ import annotations
