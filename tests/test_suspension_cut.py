@@ -245,6 +245,21 @@ def test_suspension_cut_plumbing(cut_package, inside, desc, tmp_path, master, in
                for nm in implied.names) > 1e-6
 
 
+def test_run_figure_shows_the_contact_forces(cut_package, tmp_path):
+    """The figure of ``wheelset system run --cut suspension``: its first panel is the
+    contact forces the wheelset FMU gives (``F_rail_{wheel}_{y,z}``), the run's data."""
+    from wheelset.plots.closed_loop import time_histories_figure
+
+    history = run_package(cut_package, "libcosim", tmp_path)
+    fig = time_histories_figure(history, None, "cut at the suspension")
+    first = fig.axes[0]
+    assert first.get_title() == "contact forces on the wheels"
+    names = [n for n in history.names if n.startswith("wheelset.F_rail_")]
+    assert len(names) == 4 and len(first.lines) == 4
+    for line, name in zip(first.lines, names):
+        np.testing.assert_array_equal(line.get_ydata(), 1e-3 * history[name])  # kN
+
+
 def test_omsimulator_runs_the_suspension_cut(cut_package, inside, desc, tmp_path):
     """OMSimulator, a third-party SSP host whose master passes values in the
     dependencies' order, runs the package cut at the suspension with its bindings (the

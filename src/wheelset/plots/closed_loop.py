@@ -39,8 +39,11 @@ def time_histories_figure(history, reference=None, title: str = "", motion=None)
     and either the wheel contact points' displacements or, given ``motion``
     (:func:`~.wheelset_motion`, the rolling contact), the wheelset's
     lateral displacement [mm] and yaw [mrad], one panel each.  Returns the figure."""
-    contact = [n for n in history.names if n.startswith("contact_") and ".F_" in n]
-    journal = [n for n in history.names if n.startswith("suspension_") and ".F_" in n]
+    from ..vehicle.coupling_study import COLUMN_GROUPS
+
+    # the contact components' forces, or cut at the suspension the wheelset's own
+    contact = list(filter(COLUMN_GROUPS["contact forces"], history.names))
+    journal = list(filter(COLUMN_GROUPS["journal forces"], history.names))
     panels = [(history, contact, 1e-3, "kN", "contact forces on the wheels"),
               (history, journal, 1e-3, "kN", "forces on the axle from the axle boxes")]
     if motion is None:
