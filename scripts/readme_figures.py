@@ -955,15 +955,18 @@ def _suspension_cut(sources: Sources) -> SimpleNamespace:
     2e-4 s by extrapolation."""
     from wheelset.cli.system import STUDY_STEPS
     from wheelset.vehicle import coupled, coupling_study, embedded_contact
+    from wheelset.vehicle.system.description import SUSPENSION_CUT_EXTRAPOLATION
 
     desc = dataclasses.replace(_description(sources), cut="suspension")
     inside = embedded_contact.with_contact(_free_wheelset(desc),
                                            embedded_contact.contact_laws(desc.contacts))
     wheelset = coupled.reduced_wheelset(inside, desc.omega)
     found = coupling_study.step_convergence(wheelset, desc, STUDY_STEPS["suspension"], 0.02)
-    study = coupling_study.stability_study(wheelset, desc.loop)
+    studies = {steps: coupling_study.stability_study(
+        wheelset, dataclasses.replace(desc, extrapolation=steps).loop)
+        for steps in EXTRAPOLATIONS}
+    study, plain_study = studies[SUSPENSION_CUT_EXTRAPOLATION], studies[0.0]
     plain = dataclasses.replace(desc, extrapolation=0.0)
-    plain_study = coupling_study.stability_study(wheelset, plain.loop)
     ratios = {}
     for key, change in (("damping", "damping_x"), ("stiffness", "stiffness_x")):
         suspensions = {b: dataclasses.replace(p, **{change: 2 * getattr(p, change)})
@@ -972,11 +975,12 @@ def _suspension_cut(sources: Sources) -> SimpleNamespace:
             wheelset, dataclasses.replace(plain, suspensions=suspensions).loop)
         ratios[key] = other.bisection.step / plain_study.bisection.step
     by_extrapolation = {}
-    for steps in EXTRAPOLATIONS:
-        d = dataclasses.replace(desc, extrapolation=steps)
-        errors = coupling_study.step_convergence(wheelset, d, (TARGET_STEP,), 0.02).errors[0]
-        by_extrapolation[steps] = (errors, coupling_study.stability_study(
-            wheelset, d.loop).bisection.step)
+    for steps in EXTRAPOLATIONS:  # the description's own at the target step: `found`
+        errors = (found.errors[found.steps.index(TARGET_STEP)]
+                  if steps == SUSPENSION_CUT_EXTRAPOLATION else coupling_study.step_convergence(
+                      wheelset, dataclasses.replace(desc, extrapolation=steps),
+                      (TARGET_STEP,), 0.02).errors[0])
+        by_extrapolation[steps] = (errors, studies[steps].bisection.step)
     sampled = {h: _rate_at_sample_error(wheelset, dataclasses.replace(desc, step=h,
                                                                       stop_time=0.02))
                for h in (2 * TARGET_STEP, TARGET_STEP, TARGET_STEP / 2)}

@@ -236,3 +236,25 @@ def damaged_copy(fmu: Path, target: Path, member: str, data: bytes | None) -> Pa
 def constant_input(stop_time: float, **values) -> dict:
     """An fmpy input signal (as a job entry) holding each named input constant."""
     return {"time": [0.0, stop_time], **{k: [v, v] for k, v in values.items()}}
+
+
+def worst_column_error(run, reference) -> tuple[float, str]:
+    """``(difference, column)``: the largest difference of ``run`` from ``reference``
+    (histories with ``names`` and ``[name]``, on the same samples) over the reference's
+    columns, each relative to its peak; a column all zero must be zero in ``run``."""
+    worst, where = 0.0, ""
+    for name in reference.names:
+        ref = reference[name]
+        peak = np.abs(ref).max()
+        if peak == 0.0:
+            assert np.abs(run[name]).max() == 0.0, name
+            continue
+        err = np.abs(run[name] - ref).max() / peak
+        if err > worst:
+            worst, where = err, name
+    return worst, where
+
+
+def first_rows(history, n: int):
+    """The first ``n`` samples of a :class:`wheelset.vehicle.system.History`."""
+    return type(history)(history.time[:n], history.names, history.values[:n])

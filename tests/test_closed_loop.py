@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_helpers import SYSTEM_RUNNER, run_scenario
+from fmu_helpers import SYSTEM_RUNNER, first_rows, run_scenario, worst_column_error
 
 from wheelset.vehicle import coupled, coupling_study, system, track
 from wheelset.vehicle.system import History
@@ -182,20 +182,6 @@ def test_package_holds_its_fmus(package):
 
 # ------------------------------------------------------------------ plumbing
 
-def worst_column_error(run: History, reference: History) -> tuple[float, str]:
-    worst, where = 0.0, ""
-    for name in reference.names:
-        ref = reference[name]
-        peak = np.abs(ref).max()
-        if peak == 0.0:
-            assert np.abs(run[name]).max() == 0.0, name
-            continue
-        err = np.abs(run[name] - ref).max() / peak
-        if err > worst:
-            worst, where = err, name
-    return worst, where
-
-
 @pytest.mark.parametrize("master, initial", [("libcosim", "rail"), ("fmpy", "zero")],
                          ids=["libcosim", "fmpy"])
 def test_plumbing(package, runs, master, initial):
@@ -208,8 +194,7 @@ def test_plumbing(package, runs, master, initial):
     wheelset = wheelset_of(package, desc.omega)
     implied = coupling_study.implied_history(wheelset, desc, initial=initial)
     n = min(len(history.time), len(implied.time))
-    history = History(history.time[:n], history.names, history.values[:n])
-    implied = History(implied.time[:n], implied.names, implied.values[:n])
+    history, implied = first_rows(history, n), first_rows(implied, n)
     assert set(implied.names) <= set(history.names)
     err, where = worst_column_error(history, implied)
     print(f"\n{master}: largest difference from the implied system {err:.2e} ({where})")
@@ -218,7 +203,7 @@ def test_plumbing(package, runs, master, initial):
     assert err < 1e-9, where
     other = coupling_study.implied_history(wheelset, desc,
                                            initial="zero" if initial == "rail" else "rail")
-    other = History(other.time[:n], other.names, other.values[:n])
+    other = first_rows(other, n)
     # The other initialisation changes the first step's forces: a thousand times 1e-9.
     assert worst_column_error(history, other)[0] > 1e-6
 

@@ -207,30 +207,25 @@ def test_native_components_refuse_what_the_law_refuses(native, tmp_path):
         slave.instantiate(loggingOn=True, callbacks=_fmi2_callbacks(messages, slave))
         return slave, {v.name: v.valueReference for v in md.modelVariables}, messages
 
+    def refuses_to_start(kind, values, message):
+        slave, vr, messages = instance(kind)
+        slave.setReal([vr[name] for name in values], list(values.values()))
+        slave.enterInitializationMode()
+        with pytest.raises(Exception):
+            slave.exitInitializationMode()
+        assert message in messages[-1]
+        slave.freeInstance()
+
     slave, vr, messages = instance("suspension")
     with pytest.raises(Exception):
         slave.setReal([vr["F_x"]], [1.0])
     assert "F_x is an output and cannot be set" in messages[-1]
-    slave.setReal([vr["stiffness_y"]], [-1.0])
-    slave.enterInitializationMode()
-    with pytest.raises(Exception):
-        slave.exitInitializationMode()
-    assert "stiffness and damping" in messages[-1]
     slave.freeInstance()
-    slave, vr, messages = instance("suspension")
-    slave.setReal([vr["extrapolation"]], [-1.0])
-    slave.enterInitializationMode()
-    with pytest.raises(Exception):
-        slave.exitInitializationMode()
-    assert "extrapolation: expected a finite non-negative number" in messages[-1]
-    slave.freeInstance()
-    slave, vr, messages = instance("contact")
-    slave.setReal([vr["spectrum_vertical"], vr["wavelength_min"]], [1e-7, 60.0])  # above the default 50 m
-    slave.enterInitializationMode()
-    with pytest.raises(Exception):
-        slave.exitInitializationMode()
-    assert "wavelengths" in messages[-1]
-    slave.freeInstance()
+    refuses_to_start("suspension", {"stiffness_y": -1.0}, "stiffness and damping")
+    refuses_to_start("suspension", {"extrapolation": -1.0},
+                     "extrapolation: expected a finite non-negative number")
+    refuses_to_start("contact", {"spectrum_vertical": 1e-7, "wavelength_min": 60.0},
+                     "wavelengths")  # above the default 50 m
     slave, vr, messages = instance("contact")
     slave.enterInitializationMode()
     slave.exitInitializationMode()

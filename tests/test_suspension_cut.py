@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_helpers import SYSTEM_RUNNER, run_scenario
+from fmu_helpers import SYSTEM_RUNNER, first_rows, run_scenario, worst_column_error
 
 from wheelset.vehicle import coupled, coupling_study, embedded_contact, system, track
 from wheelset.vehicle.system import History
@@ -230,19 +230,14 @@ def test_suspension_cut_plumbing(cut_package, inside, desc, tmp_path, master, in
     implied = coupling_study.implied_history(wheelset, d, initial=initial)
     n = min(len(history.time), len(implied.time))
     assert set(implied.names) <= set(history.names)
-    worst, where = 0.0, ""
-    for name in implied.names:
-        ref, got = implied[name][:n], history[name][:n]
-        err = np.abs(got - ref).max() / np.abs(ref).max()
-        if err > worst:
-            worst, where = err, name
+    history = first_rows(history, n)
+    worst, where = worst_column_error(history, first_rows(implied, n))
     print(f"\n{master}: largest difference from the implied system {worst:.2e} ({where})")
     # The speed table's steps are within 1e-12 of the exact ones, 500 of them.
     assert worst < 1e-9, where
     other = coupling_study.implied_history(wheelset, d,
                                            initial="zero" if initial == "rail" else "rail")
-    assert max(np.abs(history[nm][:n] - other[nm][:n]).max() / np.abs(other[nm]).max()
-               for nm in implied.names) > 1e-6
+    assert worst_column_error(history, first_rows(other, n))[0] > 1e-6
 
 
 def test_run_figure_shows_the_contact_forces(cut_package, tmp_path):
@@ -293,24 +288,14 @@ def test_omsimulator_runs_the_suspension_cut(cut_package, inside, desc, tmp_path
             name = f"{system.suspension_element(bearing)}.F_{axis}"
             assert abs(got[-1, implied.names.index(name)] - last[i]) < 1e-9 * np.abs(
                 implied[name]).max(), name
-    got, implied = got[:-1], implied_rows(implied, n - 1)
-    worst, where = 0.0, ""
-    for j, name in enumerate(implied.names):
-        err = np.abs(got[:, j] - implied[name]).max() / np.abs(implied[name]).max()
-        if err > worst:
-            worst, where = err, name
+    history = History(implied.time[:-1], implied.names, got[:-1])
+    worst, where = worst_column_error(history, first_rows(implied, n - 1))
     print(f"\nOMSimulator: largest difference from the implied system {worst:.2e} ({where})")
     # the table's steps against exact ones, 100 of them, and 12 significant digits in
     # the result file
     assert worst < 1e-9, where
-    jacobi = implied_rows(coupling_study.implied_history(wheelset, d, order="jacobi"), n - 1)
-    assert max(np.abs(got[:, j] - jacobi[name]).max() / np.abs(jacobi[name]).max()
-               for j, name in enumerate(implied.names)) > 1e-6
-
-
-def implied_rows(history: History, n: int) -> History:
-    """The first ``n`` rows of ``history``."""
-    return History(history.time[:n], history.names, history.values[:n])
+    jacobi = coupling_study.implied_history(wheelset, d, order="jacobi")
+    assert worst_column_error(history, first_rows(jacobi, n - 1))[0] > 1e-6
 
 
 def test_suspension_cut_converges_to_the_monolithic_loop(inside, desc):
@@ -318,8 +303,9 @@ def test_suspension_cut_converges_to_the_monolithic_loop(inside, desc):
     its chord over the step, the suspensions extrapolating over 1.5 steps) converges to
     the monolithic loop, and at 2e-4 s, twenty times the contact cut's 1e-5 s, its
     contact forces are within 3 % of the monolithic loop's over 0.05 s (measured 2.2 %;
-    over 0.02 s, 2.8 %).  The order stays near one: the rail's band reaches frequencies
-    the step does not resolve well (observed 1.10)."""
+    over 0.02 s, 2.8 %).  The order stays near one (observed 1.10): the contact force
+    the FMU gives at a communication point has the rail's chord over the step before in
+    its damper term, not the rail's rate there (docs/coupling.md)."""
     found = coupling_study.step_convergence(coupled.reduced_wheelset(inside, desc.omega),
                                             desc, (4e-4, 2e-4, 1e-4), 0.05)
     print("\n" + "\n".join(f"{h:g} s: {e}" for h, e in zip(found.steps, found.errors)))

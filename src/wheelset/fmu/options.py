@@ -170,15 +170,10 @@ def reference_accuracy(reduced: ReducedModel, h: float) -> float:
     """
     import scipy.linalg as sla
 
-    A0, A1, B, N = reduced.A0, reduced.A1, reduced.B, reduced.input_ramps()
-    n, m = B.shape
+    n, N = reduced.n_states, reduced.input_ramps()
     worst = 0.0
     for fraction in REFERENCE_SPEEDS:
-        M = np.zeros((n + m, n + m))
-        M[:n, :n] = (A0 + fraction * reduced.speed_max * A1) * h
-        M[:n, n:] = B * h
-        if N is not None:
-            M[n:, n:] = N * h
+        M = stepping.augmented(reduced.A(fraction * reduced.speed_max), reduced.B, h, N)
         once = sla.expm(M)[:n]
         thirds = np.linalg.matrix_power(sla.expm(M / 3.0), 3)[:n]
         worst = max(worst, stepping.table_error(thirds, once, n))

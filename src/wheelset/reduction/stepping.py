@@ -56,14 +56,22 @@ def zoh(A: np.ndarray, B: np.ndarray, step: float,
     """
     if not (math.isfinite(step) and step > 0.0):
         raise ValueError(f"step: expected a positive finite step size [s], found {step!r}")
-    n, m = B.shape
-    augmented = np.zeros((n + m, n + m))
-    augmented[:n, :n] = A * step
-    augmented[:n, n:] = B * step
-    if ramps is not None:
-        augmented[n:, n:] = ramps * step
-    e = sla.expm(augmented)
+    n = A.shape[0]
+    e = sla.expm(augmented(A, B, step, ramps))
     return e[:n, :n], e[:n, n:]
+
+
+def augmented(A: np.ndarray, B: np.ndarray, step: float,
+              ramps: np.ndarray | None = None) -> np.ndarray:
+    """``[[A, B], [0, N]] h``, the matrix whose exponential is the exact step
+    (:func:`zoh`)."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A * step
+    M[:n, n:] = B * step
+    if ramps is not None:
+        M[n:, n:] = ramps * step
+    return M
 
 
 def same_step(h: float, other: float, rtol: float = STEP_RELATIVE_TOLERANCE) -> bool:

@@ -93,11 +93,6 @@ class Feedback:
     #: suspensions' ``extrapolation``; 0 for the rest), shape (m,).
     extrapolation: np.ndarray
 
-    def extrapolated(self, now: np.ndarray, previous: np.ndarray) -> np.ndarray:
-        """The forces the components give from the laws' values ``now`` and at the
-        communication point before, ``previous`` (:func:`~.track.extrapolated`)."""
-        return now + self.extrapolation * (now - previous)
-
 
 def feedback(wheelset: LinearSystem, loop: Loop) -> Feedback:
     """The feedback of ``loop`` around ``wheelset``, written out from the force laws of
@@ -307,10 +302,11 @@ def simulate(wheelset: LinearSystem, loop: Loop, h: float, steps: int,
             # the forces from the wheelset's new outputs (none of which the components
             # read depends on an input: feedback()); the outputs that do, the contact
             # forces of a wheelset with its contact inside, read after the new rail is set
-            w = fb.extrapolated(fb.Ky @ y_new + fb.Kr @ rail[k + 1], before)
+            w = track.extrapolated(fb.Ky @ y_new + fb.Kr @ rail[k + 1], before,
+                                   fb.extrapolation)
             y_new = C @ x + D @ w
         else:  # the forces read after step k: from the outputs held during it
-            w = fb.extrapolated(end, before)
+            w = track.extrapolated(end, before, fb.extrapolation)
         held = y_new
         outputs.append(y_new)
         forces.append(w[rows])

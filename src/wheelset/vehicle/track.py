@@ -321,16 +321,17 @@ def contact_force(law: SpringDamper, d, v, rail_position, rail_rate) -> np.ndarr
     return law.force(np.asarray(d, float) - r, np.asarray(v, float) - rdot)
 
 
-def extrapolated(now, previous, steps: float) -> np.ndarray:
+def extrapolated(now, previous, steps) -> np.ndarray:
     """``now + steps (now - previous)``: a force extrapolated linearly over ``steps``
-    communication steps from its values at the last two communication points
-    (:class:`SuspensionParameters`, ``extrapolation``); ``now`` when ``steps`` is 0.
+    communication steps (a number, or one per force) from its values at the last two
+    communication points (:class:`SuspensionParameters`, ``extrapolation``); ``now``
+    when ``steps`` is 0.
 
     >>> float(extrapolated(3.0, 1.0, 1.5))
     6.0
     """
-    now = np.asarray(now, float)
-    return now + steps * (now - np.asarray(previous, float)) if steps else now
+    now, steps = np.asarray(now, float), np.asarray(steps, float)
+    return now + steps * (now - np.asarray(previous, float)) if np.any(steps) else now
 
 
 def suspension_force(law: SpringDamper, d, v, frame_position=(0.0, 0.0, 0.0),
