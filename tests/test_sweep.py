@@ -395,10 +395,11 @@ def serial_table(coarse_data, tmp_path_factory):
                      options=QUIET).table
 
 
-def _same(a, b):
+def _same(a, b, ignore=("seconds",)):
+    """The two tables hold the same values, column by column, but for ``ignore``."""
     assert a.column_names == b.column_names
     for name in a.column_names:
-        if name == "seconds":
+        if name in ignore:
             continue
         x, y = a[name].to_pylist(), b[name].to_pylist()
         assert [v if v == v else "nan" for v in x] == [v if v == v else "nan" for v in y], name
@@ -552,10 +553,20 @@ def test_a_lost_scheduler_keeps_the_rows_that_arrived(coarse_data, serial_table,
                 run_sweep(s, tmp_path / "l", client, QUIET, on_result=lose)
         finally:
             client.close()
-    assert len(chunk_hashes(tmp_path / "l")) == 3
+    first = set(chunk_hashes(tmp_path / "l"))
+    assert len(first) == 3
     outcome = run_sweep(s, tmp_path / "l", options=QUIET)
     assert outcome.computed == 9 and outcome.missing == 0
-    _same(outcome.table, serial_table)
+    _same(outcome.table, serial_table, ignore=("seconds", "shared_matrices"))
+    # Which rows arrived before the loss depends on the workers' timing; each run shares
+    # an assembly among the variants of a valid structure it computes, so a variant
+    # left alone in its structure for the second run is assembled for itself.
+    variants = s.variants()
+    second = [v.structure for v in variants if v.hash not in first]
+    valid = column(outcome.table, "status") == "ok"
+    expected = [bool(ok) and (v.hash in first or second.count(v.structure) > 1)
+                for v, ok in zip(variants, valid)]
+    assert outcome.table["shared_matrices"].to_pylist() == expected
 
 
 #: Every function and operator of the linked-parameter expressions, with numpy's meaning.
