@@ -35,13 +35,14 @@ class StepWork(ctypes.Structure):
 
 class SpeedAffine(ctypes.Structure):
     _fields_ = [("n", ctypes.c_int), ("m", ctypes.c_int), ("A0", DOUBLES), ("A1", DOUBLES),
-                ("B", DOUBLES), ("n_ramps", ctypes.c_int),
+                ("B", DOUBLES), ("A_inverse", DOUBLES), ("n_ramps", ctypes.c_int),
                 ("ramp_position", ctypes.POINTER(ctypes.c_int)),
                 ("ramp_rate", ctypes.POINTER(ctypes.c_int))]
 
 
 class CTable(ctypes.Structure):
-    _fields_ = [("h", ctypes.c_double), ("speed_max", ctypes.c_double),
+    _fields_ = [("h", ctypes.c_double), ("speed_min", ctypes.c_double),
+                ("speed_max", ctypes.c_double), ("logarithmic", ctypes.c_bool),
                 ("degree", ctypes.c_int), ("coefficients", DOUBLES)]
 
 
@@ -172,7 +173,7 @@ def test_the_table_sum_over_its_whole_speed_range(runtime):
     table = SpeedTable(h=1e-4, speed_max=top, coefficients=coefficients)
     # The runtime's layout: each degree's block column-major.
     blocks = np.ascontiguousarray(np.stack([c.T for c in coefficients]))
-    c_table = CTable(1e-4, top, degree, pointer(blocks))
+    c_table = CTable(1e-4, -top, top, False, degree, pointer(blocks))
     weights = np.empty(degree + 1)
     for speed in (-top, -523.1, -0.5 * top, 0.0, 12.5, 0.9 * top, top):
         phi = np.empty((n + m, n))  # column-major n x (n + m)

@@ -66,7 +66,11 @@ def default_experiment(step: float, steps: int = EXPERIMENT_STEPS,
 
 
 def omega_bounds(reduced: ReducedModel, options: FmuOptions = FmuOptions()) -> dict[str, str]:
-    """``min`` and ``max`` of the ``omega`` variable: the admitted range [rad/s]."""
+    """``min`` and ``max`` of the ``omega`` variable: the admitted range [rad/s] (a model
+    with terms in ``1/omega`` admits its speed range alone)."""
+    if reduced.has_inverse_terms:
+        low, high = reduced.speed_range
+        return {"min": repr(low), "max": repr(high)}
     limit = speed_limit(reduced, options)
     return {"min": repr(-limit), "max": repr(limit)}
 
@@ -74,6 +78,13 @@ def omega_bounds(reduced: ReducedModel, options: FmuOptions = FmuOptions()) -> d
 def port_description(name: str) -> str:
     """A sentence for a port of :mod:`wheelset.fe.ports` from its name."""
     kind, rest = name.split("_", 1)
+    if kind in ("F", "M", "T") and rest.startswith("rail_"):  # a contact inside
+        load = {"F": "contact force", "M": "contact moment", "T": "contact torque"}[kind]
+        if kind == "T":
+            return (f"{load} on {rest[5:]} about the axle from its rolling contact inside "
+                    "the FMU")
+        where, axis = rest[5:].rsplit("_", 1)
+        return f"{load} on {where} from its contact inside the FMU, {_AXES[axis]}"
     if kind == "phi" and rest.startswith("rate_"):
         return f"elastic torsion rate of {rest[5:]} about the axle"
     if kind == "phi":

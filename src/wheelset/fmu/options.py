@@ -148,7 +148,8 @@ class TableCheck:
     tolerance: float = stepping.TABLE_TOLERANCE
 
 
-#: Speeds, as fractions of ``speed_max``, at which :func:`reference_accuracy` looks.
+#: Points of the speed range, in its table's variable ``s`` in ``[-1, 1]`` (fractions of
+#: ``speed_max`` for a symmetric range), at which :func:`reference_accuracy` looks.
 REFERENCE_SPEEDS = np.linspace(-1.0, 1.0, 5)
 #: A table is held to this many times :func:`reference_accuracy` where that exceeds the
 #: target: twice for the table's own error beside the reference's, and twice again
@@ -171,20 +172,33 @@ def reference_accuracy(reduced: ReducedModel, h: float) -> float:
     import scipy.linalg as sla
 
     n, N = reduced.n_states, reduced.input_ramps()
+    shape = table_shape(reduced, h)
     worst = 0.0
-    for fraction in REFERENCE_SPEEDS:
-        M = stepping.augmented(reduced.A(fraction * reduced.speed_max), reduced.B, h, N)
+    for s in REFERENCE_SPEEDS:
+        M = stepping.augmented(reduced.A(shape.speed_at(s)), reduced.B, h, N)
         once = sla.expm(M)[:n]
         thirds = np.linalg.matrix_power(sla.expm(M / 3.0), 3)[:n]
         worst = max(worst, stepping.table_error(thirds, once, n))
     return worst
 
 
+def table_shape(reduced: ReducedModel, h: float) -> stepping.SpeedTable:
+    """An empty table over ``reduced``'s speed range (its ends, its variable: in
+    ``log|W|`` for a model with terms in ``1/W``) at step ``h`` [s]."""
+    low, high = reduced.speed_range
+    if not reduced.has_inverse_terms:
+        return stepping.SpeedTable(h=h, speed_max=reduced.speed_max,
+                                   coefficients=np.zeros((1, 0, 0)))
+    return stepping.SpeedTable(h=h, speed_max=high, coefficients=np.zeros((1, 0, 0)),
+                               speed_min=low, logarithmic=True)
+
+
 @limited_blas
 def checked_table(reduced: ReducedModel, h: float, grid: int = TABLE_GRID,
                   tolerance: float = stepping.TABLE_TOLERANCE) -> TableCheck:
     """The lowest-degree speed table at step ``h`` [s] whose every step over a fine grid
-    of ``grid`` speeds in ``[-speed_max, speed_max]`` equals the exact step
+    of ``grid`` speeds over the model's speed range (:func:`table_shape`) equals the
+    exact step
     to ``tolerance`` relative, or to :data:`REFERENCE_MARGIN` times the exact step's own
     accuracy (:func:`reference_accuracy`) where that is the larger.
 
@@ -194,15 +208,17 @@ def checked_table(reduced: ReducedModel, h: float, grid: int = TABLE_GRID,
         When no degree up to the runtime's largest meets it.
     """
     A0, A1, B, N = reduced.A0, reduced.A1, reduced.B, reduced.input_ramps()
+    inverse = reduced.A_inverse
     tolerance = max(tolerance, REFERENCE_MARGIN * reference_accuracy(reduced, h))
-    speeds = np.linspace(-reduced.speed_max, reduced.speed_max, grid)
+    shape = table_shape(reduced, h)
+    speeds = shape.grid(grid)
     degree, worst = stepping.TABLE_DEGREE, float("nan")
     while degree <= stepping.TABLE_MAX_DEGREE:
-        table, _ = stepping.fit_table(A0, A1, B, h, reduced.speed_max, degree, tolerance,
-                                      ramps=N)
+        table, _ = stepping.fit_table(A0, A1, B, h, shape.speed_max, degree, tolerance,
+                                      ramps=N, speed_min=shape.speed_min, inverse=inverse)
         if table is None:
             break
-        worst = table.error(A0, A1, B, speeds, ramps=N)
+        worst = table.error(A0, A1, B, speeds, ramps=N, inverse=inverse)
         if worst <= tolerance:
             return TableCheck(table=table, worst_error=worst, speeds=len(speeds),
                               tolerance=tolerance)

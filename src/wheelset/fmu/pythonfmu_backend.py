@@ -144,6 +144,10 @@ def build_fmu(reduced: ReducedModel, target: str | Path, description: str = "",
         raise FmuBuildError("the pythonfmu backend holds every input over a step; this "
                             "model has inputs that ramp with their rates (a contact "
                             "inside): build it with the native backend")
+    if reduced.has_inverse_terms:
+        raise FmuBuildError("the pythonfmu backend steps A0 + omega A1; this model has "
+                            "terms in 1/omega (a rolling contact inside): build it with "
+                            "the native backend")
     name = reduced.metadata.get("model_name", "")
     module, _ = identifiers(name)
     step = default_step(reduced, options.samples_per_period)

@@ -3,7 +3,13 @@ its ``.npz`` file format.
 
 Fixed (inertial) frame, spin speed ``W`` [rad/s] as the scheduling parameter::
 
-    x' = A(W) x + B u,    y = C x + D u,    A(W) = A0 + W*A1
+    x' = A(W) x + B u,    y = C(W) x + D u,    A(W) = A0 + W*A1 [+ A_inverse/W]
+
+A wheelset rolling on its contacts inside the model (the creep forces divide by the
+travel speed ``V = -W r0``: :mod:`wheelset.vehicle.embedded_contact`) has the optional
+terms ``A_inverse/W`` and ``C(W) = C + C_inverse/W`` and a one-signed speed range
+``speed_range`` (``metadata["speed_range"]``); every other model is speed-affine over
+``[-speed_max, speed_max]``.
 
 The state is ``x = [eta, eta']``, the generalised coordinates of a Ritz basis ``T``
 (``q = T eta``, see :mod:`wheelset.reduction`) and their rates.  The projected second-
@@ -38,6 +44,8 @@ _SECOND_ORDER = _MATRIX_FIELDS[5:]
 _NAME_FIELDS = ("input_names", "input_units", "output_names", "output_units")
 _SCALAR_FIELDS = ("speed_max", "stability_threshold", "damping_mass_coefficient",
                   "damping_stiffness_coefficient")
+#: Optional matrices: terms in 1/W, a file holds them only when the model has them.
+_INVERSE_FIELDS = ("A_inverse", "C_inverse")
 
 
 class StateSpaceFileError(ValueError):
@@ -135,9 +143,14 @@ class ReducedModel:
     full_eigenvalues: np.ndarray = _array_field(default_factory=lambda: np.zeros((0, 0),
                                                                                  complex))
     metadata: dict = field(default_factory=dict)
+    #: ``A(W)``'s term in ``1/W`` (None: none), shape (n, n) [rad/s^2]
+    A_inverse: np.ndarray | None = _array_field(default=None)
+    #: ``C(W)``'s term in ``1/W`` (None: none), shape (p, n)
+    C_inverse: np.ndarray | None = _array_field(default=None)
 
     def __post_init__(self):
-        for name in _MATRIX_FIELDS + ("report_speeds",):
+        for name in _MATRIX_FIELDS + ("report_speeds",) + tuple(
+                n for n in _INVERSE_FIELDS if getattr(self, n) is not None):
             array = np.array(getattr(self, name), dtype=float)
             array.flags.writeable = False
             object.__setattr__(self, name, array)
@@ -175,9 +188,39 @@ class ReducedModel:
         return _index(self.output_names, name, "output")
 
     # ------------------------------------------------------------------ behaviour
+    @property
+    def speed_range(self) -> tuple[float, float]:
+        """``(lowest, highest)`` spin speed the model holds for [rad/s]:
+        ``metadata["speed_range"]`` when given (a model with terms in ``1/W``), else
+        ``(-speed_max, speed_max)``."""
+        given = self.metadata.get("speed_range")
+        if given is None:
+            return (-self.speed_max, self.speed_max)
+        return (float(given[0]), float(given[1]))
+
+    @property
+    def has_inverse_terms(self) -> bool:
+        """True for a model with terms in ``1/W`` (:attr:`A_inverse`, :attr:`C_inverse`)."""
+        return self.A_inverse is not None or self.C_inverse is not None
+
+    def _inverse_speed(self, speed: float) -> float:
+        if not speed != 0.0:
+            raise ValueError(f"speed: the model has terms in 1/omega (creep forces): "
+                             f"expected a non-zero speed, found {speed!r} rad/s")
+        return 1.0 / speed
+
     def A(self, speed: float) -> np.ndarray:
         """State matrix at spin speed ``speed`` [rad/s]."""
-        return self.A0 + speed * self.A1
+        if self.A_inverse is None:
+            return self.A0 + speed * self.A1
+        return self.A0 + speed * self.A1 + self._inverse_speed(speed) * self.A_inverse
+
+    def C_at(self, speed: float) -> np.ndarray:
+        """Output matrix at spin speed ``speed`` [rad/s] (``C`` but for a model with
+        :attr:`C_inverse`)."""
+        if self.C_inverse is None:
+            return self.C
+        return self.C + self._inverse_speed(speed) * self.C_inverse
 
     def eigenvalues(self, speed: float) -> np.ndarray:
         """Every eigenvalue of ``A(speed)``, sorted by ``|lambda|`` [1/s, rad/s]."""
@@ -221,8 +264,12 @@ class ReducedModel:
             _, s_k, vt = np.linalg.svd(stiffness[:r, :r])
             free = vt[s_k <= 1e-12 * np.abs(stiffness).max()].T
             r_free = free.shape[1]
-            block = free.T @ (speed * gyroscopic + damping)[:r, :r] @ free
-            scale = np.abs(speed * gyroscopic + damping).max()
+            rates = speed * gyroscopic + damping
+            if self.A_inverse is not None:  # the creep damping, in A's rate block
+                k = mass.shape[0]
+                rates = rates - mass @ self.A_inverse[k:, k:] * self._inverse_speed(speed)
+            block = free.T @ rates[:r, :r] @ free
+            scale = np.abs(rates).max()
             sigma = np.linalg.svd(block, compute_uv=False)
             zeros = (r_free + int(np.sum(sigma <= 1e-12 * scale)) if scale > 0
                      else 2 * r_free)
@@ -243,16 +290,16 @@ class ReducedModel:
         frequencies_hz : array_like
             [Hz]
         """
-        A = self.A(speed)
+        A, C = self.A(speed), self.C_at(speed)
         eye = np.eye(self.n_states)
         out = np.empty((len(frequencies_hz), self.n_outputs, self.n_inputs), complex)
         for i, f in enumerate(np.asarray(frequencies_hz, dtype=float)):
-            out[i] = self.C @ np.linalg.solve(2j * np.pi * f * eye - A, self.B) + self.D
+            out[i] = C @ np.linalg.solve(2j * np.pi * f * eye - A, self.B) + self.D
         return out
 
     def static_gain(self, speed: float = 0.0) -> np.ndarray:
         """``-C A(speed)^-1 B + D``, shape ``(p, m)``."""
-        return self.D - self.C @ np.linalg.solve(self.A(speed), self.B)
+        return self.D - self.C_at(speed) @ np.linalg.solve(self.A(speed), self.B)
 
     def discretize(self, speed: float, step: float) -> tuple[np.ndarray, np.ndarray]:
         """Exact zero-order-hold step ``x[k+1] = Ad x[k] + Bd u[k]`` over ``step`` [s],
@@ -444,6 +491,31 @@ def _problems(model: ReducedModel) -> list[str]:
             model.full_eigenvalues.shape[0] != len(model.report_speeds):
         out.append(f"full_eigenvalues: expected shape ({len(model.report_speeds)}, e), one "
                    f"row per report speed, found {model.full_eigenvalues.shape}")
+    for name, shape in (("A_inverse", (n, n)), ("C_inverse", (p, n))):
+        value = getattr(model, name)
+        if value is None:
+            continue
+        if value.shape != shape:
+            out.append(f"{name}: expected shape {shape}, found {value.shape}")
+        elif not np.all(np.isfinite(value)):
+            out.append(f"{name}: contains non-finite values")
+    given = model.metadata.get("speed_range")
+    if given is not None:
+        try:
+            low, high = (float(v) for v in given)
+        except (TypeError, ValueError):
+            low = high = math.nan
+        if not (math.isfinite(low) and math.isfinite(high) and low < high
+                and abs(low) <= model.speed_max and abs(high) <= model.speed_max):
+            out.append(f"metadata speed_range: expected [low, high] inside "
+                       f"[-speed_max, speed_max] = [{-model.speed_max}, {model.speed_max}], "
+                       f"found {given!r}")
+        elif model.has_inverse_terms and not low * high > 0:
+            out.append(f"metadata speed_range: terms in 1/omega need a range of one sign, "
+                       f"not containing 0; found {given!r}")
+    elif model.has_inverse_terms:
+        out.append("metadata speed_range: a model with terms in 1/omega needs its speed "
+                   "range (of one sign), found none")
     return out
 
 
@@ -458,6 +530,8 @@ def save(model: ReducedModel, path: str | Path) -> Path:
     """
     path = Path(path)
     arrays = {name: getattr(model, name) for name in _MATRIX_FIELDS}
+    arrays.update({name: getattr(model, name) for name in _INVERSE_FIELDS
+                   if getattr(model, name) is not None})
     arrays.update({name: np.array(getattr(model, name), dtype=str) for name in _NAME_FIELDS})
     arrays.update({name: np.array(getattr(model, name)) for name in _SCALAR_FIELDS})
     arrays.update(format=np.array(FORMAT_VERSION), damping_frame=np.array(model.damping_frame),
@@ -499,9 +573,10 @@ def load(path: str | Path) -> ReducedModel:
         raise StateSpaceFileError(f"{path}: format {version!s} is not supported; expected "
                                   f"{FORMAT_VERSION!r}")
     problems = [f"{key}: missing" for key in sorted(_ALL_KEYS - raw.keys())]
-    problems += [f"{key}: unknown entry" for key in sorted(raw.keys() - _ALL_KEYS)]
+    known = _ALL_KEYS | set(_INVERSE_FIELDS)
+    problems += [f"{key}: unknown entry" for key in sorted(raw.keys() - known)]
     kwargs = {}
-    for key in sorted(_ALL_KEYS & raw.keys() - {"format"}):
+    for key in sorted(known & raw.keys() - {"format"}):
         value, kind = raw[key], raw[key].dtype.kind
         if key in _NAME_FIELDS:
             if value.ndim != 1 or (value.size and kind != "U"):

@@ -102,10 +102,11 @@ class Stepper:
     """
 
     def __init__(self, A0: np.ndarray, A1: np.ndarray, B: np.ndarray,
-                 rtol: float = STEP_RELATIVE_TOLERANCE):
+                 rtol: float = STEP_RELATIVE_TOLERANCE, inverse: np.ndarray | None = None):
         self.A0 = np.asarray(A0, dtype=float)
         self.A1 = np.asarray(A1, dtype=float)
         self.B = np.asarray(B, dtype=float)
+        self.inverse = None if inverse is None else np.asarray(inverse, dtype=float)
         self.rtol = rtol
         self._key = None
         self._matrices = None
@@ -122,7 +123,7 @@ class Stepper:
         """``(Ad, Bd)`` at spin speed ``speed`` [rad/s] over ``h`` [s], cached."""
         if self.cached(speed, h):
             return self._matrices
-        self._matrices = zoh(self.A0 + speed * self.A1, self.B, h)
+        self._matrices = zoh(state_matrix(self.A0, self.A1, speed, self.inverse), self.B, h)
         self._key = (speed, h)
         self.discretisations += 1
         return self._matrices
@@ -151,11 +152,21 @@ TABLE_MAX_DEGREE = 40
 TABLE_SLOTS = 4
 
 
+def state_matrix(A0: np.ndarray, A1: np.ndarray, speed: float,
+                 inverse: np.ndarray | None = None) -> np.ndarray:
+    """``A0 + speed*A1``, plus ``inverse/speed`` for a model with a term in ``1/W``
+    (the creep forces of a rolling contact inside, :class:`~.ReducedModel`)."""
+    if inverse is None:
+        return A0 + speed * A1
+    return A0 + speed * A1 + inverse / speed
+
+
 def step_matrix(A0: np.ndarray, A1: np.ndarray, B: np.ndarray, speed: float,
-                h: float, ramps: np.ndarray | None = None) -> np.ndarray:
+                h: float, ramps: np.ndarray | None = None,
+                inverse: np.ndarray | None = None) -> np.ndarray:
     """``Phi = [Ad | Bd]``, shape (n, n + m), of the exact step at ``speed`` [rad/s]
-    (``ramps``: :func:`zoh`)."""
-    Ad, Bd = zoh(A0 + speed * A1, B, h, ramps)
+    (``ramps``: :func:`zoh`; ``inverse``: :func:`state_matrix`)."""
+    Ad, Bd = zoh(state_matrix(A0, A1, speed, inverse), B, h, ramps)
     return np.hstack([Ad, Bd])
 
 
@@ -182,29 +193,69 @@ def table_error(phi: np.ndarray, exact: np.ndarray, n: int) -> float:
 
 @dataclass(frozen=True, eq=False)
 class SpeedTable:
-    """Chebyshev coefficients of the step matrix over ``[-speed_max, speed_max]``.
+    """Chebyshev coefficients of the step matrix over ``[speed_min, speed_max]``.
 
     Attributes
     ----------
     h : float
         Step size [s].
     speed_max : float
-        Half-width of the speed range [rad/s].
+        Top of the speed range [rad/s]; its half-width when ``speed_min`` is None.
     coefficients : ndarray, shape (degree + 1, n, n + m)
-        ``c_k`` of ``Phi(W) ~ sum_k c_k T_k(W / speed_max)``.
+        ``c_k`` of ``Phi(W) ~ sum_k c_k T_k(s(W))``, ``s`` :meth:`variable`.
+    speed_min : float or None
+        Bottom of the speed range [rad/s]; None for ``-speed_max``.
+    logarithmic : bool
+        The series is in ``log|W|`` (a range of one sign): for a step matrix with a
+        term in ``1/W``, whose pole at 0 a series in ``W`` converges too slowly
+        against, while in ``t = log|W|`` both ``W = +-e^t`` and ``1/W`` are entire.
     """
 
     h: float
     speed_max: float
     coefficients: np.ndarray
+    speed_min: float | None = None
+    logarithmic: bool = False
 
     @property
     def degree(self) -> int:
         return self.coefficients.shape[0] - 1
 
+    @property
+    def low(self) -> float:
+        """Bottom of the speed range [rad/s]."""
+        return -self.speed_max if self.speed_min is None else self.speed_min
+
+    def _ends(self) -> tuple[float, float]:
+        """The range in the series' own variable: ``W`` or ``log|W|``."""
+        if not self.logarithmic:
+            return self.low, self.speed_max
+        sizes = sorted((abs(self.low), abs(self.speed_max)))
+        return math.log(sizes[0]), math.log(sizes[1])
+
+    def variable(self, speed: float) -> float:
+        """``s`` in ``[-1, 1]`` of ``speed`` [rad/s] (``W / speed_max`` for a symmetric
+        range, exactly)."""
+        a, b = self._ends()
+        t = math.log(abs(speed)) if self.logarithmic else speed
+        return (2.0 * t - (a + b)) / (b - a)
+
+    def speed_at(self, s: float) -> float:
+        """The speed [rad/s] of ``s`` in ``[-1, 1]`` (:meth:`variable`'s inverse)."""
+        a, b = self._ends()
+        t = 0.5 * (a + b) + 0.5 * (b - a) * s
+        if not self.logarithmic:
+            return t
+        return math.copysign(math.exp(t), self.speed_max)
+
+    def covers(self, speed: float) -> bool:
+        """True for a speed inside the table's range."""
+        return self.low <= speed <= self.speed_max
+
     @classmethod
     def fit(cls, A0, A1, B, h: float, speed_max: float, degree: int,
-            ramps: np.ndarray | None = None) -> "SpeedTable":
+            ramps: np.ndarray | None = None, speed_min: float | None = None,
+            logarithmic: bool = False, inverse: np.ndarray | None = None) -> "SpeedTable":
         """Interpolate the exact step matrices at the ``degree + 1`` Chebyshev points.
 
         Examples
@@ -219,17 +270,20 @@ class SpeedTable:
         angles = np.pi * (np.arange(points) + 0.5) / points
         n = B.shape[0]
         coefficients = np.zeros((points, n, n + B.shape[1]))
+        shape = cls(h=float(h), speed_max=float(speed_max), coefficients=coefficients,
+                    speed_min=None if speed_min is None else float(speed_min),
+                    logarithmic=bool(logarithmic))
         for angle in angles:
-            phi = step_matrix(A0, A1, B, speed_max * math.cos(angle), h, ramps)
+            phi = step_matrix(A0, A1, B, shape.speed_at(math.cos(angle)), h, ramps, inverse)
             for k in range(points):
                 coefficients[k] += ((1.0 if k == 0 else 2.0) * math.cos(k * angle)
                                     / points) * phi
         coefficients.flags.writeable = False
-        return cls(h=float(h), speed_max=float(speed_max), coefficients=coefficients)
+        return shape
 
     def matrices(self, speed: float) -> np.ndarray:
-        """``Phi`` at ``|speed| <= speed_max`` [rad/s]."""
-        weights = chebyshev_weights(self.degree, speed / self.speed_max)
+        """``Phi`` at a ``speed`` [rad/s] inside the range."""
+        weights = chebyshev_weights(self.degree, self.variable(speed))
         flat = self.coefficients.reshape(self.degree + 1, -1)  # a view
         return (weights @ flat).reshape(self.coefficients.shape[1:])
 
@@ -237,26 +291,38 @@ class SpeedTable:
         """The extrema of ``T_{degree+1}``, ends included: between the fitted points,
         where the interpolation error peaks [rad/s]."""
         checks = self.degree + 2
-        return self.speed_max * np.cos(np.pi * np.arange(checks) / (checks - 1))
+        return np.array([self.speed_at(math.cos(math.pi * i / (checks - 1)))
+                         for i in range(checks)])
 
-    def error(self, A0, A1, B, speeds=None, ramps: np.ndarray | None = None) -> float:
+    def grid(self, count: int) -> np.ndarray:
+        """``count`` speeds evenly over the range [rad/s] (in the series' variable)."""
+        if not self.logarithmic:
+            return np.linspace(self.low, self.speed_max, count)
+        return np.array([self.speed_at(s) for s in np.linspace(-1.0, 1.0, count)])
+
+    def error(self, A0, A1, B, speeds=None, ramps: np.ndarray | None = None,
+              inverse: np.ndarray | None = None) -> float:
         """Worst :func:`table_error` over ``speeds`` (default :meth:`check_speeds`)."""
         speeds = self.check_speeds() if speeds is None else speeds
         n = B.shape[0]
-        return max(table_error(self.matrices(w), step_matrix(A0, A1, B, w, self.h, ramps), n)
+        return max(table_error(self.matrices(w),
+                               step_matrix(A0, A1, B, w, self.h, ramps, inverse), n)
                    for w in speeds)
 
 
 def fit_table(A0, A1, B, h: float, speed_max: float, degree: int = TABLE_DEGREE,
               tolerance: float = TABLE_TOLERANCE, max_degree: int = TABLE_MAX_DEGREE,
-              ramps: np.ndarray | None = None) -> tuple[SpeedTable | None, float]:
+              ramps: np.ndarray | None = None, speed_min: float | None = None,
+              inverse: np.ndarray | None = None) -> tuple[SpeedTable | None, float]:
     """The lowest-degree table from ``degree`` up (in steps of 2) that meets
     ``tolerance`` at its check speeds, and its error; ``(None, last error)`` when none
-    up to ``max_degree`` does."""
+    up to ``max_degree`` does.  With ``inverse`` (a term in ``1/W``) the range
+    ``[speed_min, speed_max]`` is of one sign and the series in ``log|W|``."""
     error = math.inf
     while degree <= max_degree:
-        table = SpeedTable.fit(A0, A1, B, h, speed_max, degree, ramps)
-        error = table.error(A0, A1, B, ramps=ramps)
+        table = SpeedTable.fit(A0, A1, B, h, speed_max, degree, ramps, speed_min,
+                               logarithmic=inverse is not None, inverse=inverse)
+        error = table.error(A0, A1, B, ramps=ramps, inverse=inverse)
         if error <= tolerance:
             return table, error
         degree += 2
@@ -333,6 +399,8 @@ class TableStepper(Stepper):
 
 def save_table(table: SpeedTable, path) -> str:
     """Write ``table`` to an ``.npz`` file (step size, speed range, coefficients)."""
+    if table.speed_min is not None or table.logarithmic:
+        raise ValueError("save_table: only a table over [-speed_max, speed_max] in W")
     np.savez(path, h=np.array(table.h), speed_max=np.array(table.speed_max),
              coefficients=table.coefficients)
     return path

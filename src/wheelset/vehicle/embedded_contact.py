@@ -93,6 +93,17 @@ def _check_wheels(laws: dict, wheels, what: str) -> None:
                          f"names {', '.join(laws) or 'none'}")
 
 
+def _check_free_wheelset(reduced: ReducedModel, laws: dict) -> None:
+    """A contact goes inside a free wheelset without one, with the wheels of ``laws``."""
+    if reduced.metadata.get("supports") != "free":
+        raise ValueError("contact: the wheelset must be the free variant (supports "
+                         "'free'): the contact replaces the ground the bearings stand on")
+    if reduced.metadata.get("contact"):
+        raise ValueError("contact: the model has its contact inside already")
+    wheels = [n[2:-2] for n in reduced.output_names if n.startswith("d_") and n.endswith("_y")]
+    _check_wheels(laws, wheels, "the reduced model")
+
+
 def contact_springs(model: Model, matrices: Matrices, laws: dict
                     ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     """``(K_c, C_c)`` of the contacts on the full mesh: ``sum S^T diag(k) S`` and
@@ -129,13 +140,7 @@ def with_contact(reduced: ReducedModel, laws: dict) -> ReducedModel:
         For a model that is not a free wheelset (no journal force inputs), that has a
         contact inside already, or that lacks a wheel of ``laws``.
     """
-    if reduced.metadata.get("supports") != "free":
-        raise ValueError("contact: the wheelset must be the free variant (supports "
-                         "'free'): the contact replaces the ground the bearings stand on")
-    if reduced.metadata.get("contact"):
-        raise ValueError("contact: the model has its contact inside already")
-    wheels = [n[2:-2] for n in reduced.output_names if n.startswith("d_") and n.endswith("_y")]
-    _check_wheels(laws, wheels, "the reduced model")
+    _check_free_wheelset(reduced, laws)
     k = reduced.mass.shape[0]
     stiffness = np.array(reduced.stiffness)
     damping = np.array(reduced.bearing_damping)
@@ -219,3 +224,122 @@ def summary(laws: dict) -> str:
     return "; ".join(f"{w}: k_y {law.stiffness[1]:.3g} N/m, c_y {law.damping[1]:.3g} N s/m, "
                      f"k_z {law.stiffness[2]:.3g} N/m, c_z {law.damping[2]:.3g} N s/m"
                      for w, law in laws.items())
+
+
+# ------------------------------------------------------------------ the rolling contact
+#
+# The rolling contact on a coned tread (the hunting model's, docs/hunting.md): its loads
+# on the wheel are linear in the wheel's motion, with the creepages' 1/V,
+#
+#     f = L0 z + (1/V) L1 z,    V = -omega r0,
+#
+# z the wheel's motion the law reads (:data:`wheelset.vehicle.track.ROLLING_INPUTS`,
+# outputs of the free wheelset: z = C_z x, no feedthrough) and f its loads
+# (:data:`~wheelset.vehicle.track.ROLLING_OUTPUTS`, on the wheel's inputs F, M, T:
+# x' gains B_f f).  L0 reads displacements only (the rolling radius, the yaw's
+# creepage, the normal spring, gravity), L1 velocities only (the creepages' rates), so
+#
+#     A(omega) = A0 + omega A1 + B_f L0 C_z - (1/omega) B_f L1 C_z / r0,
+#
+# the first in the second-order stiffness (``K - S_f^T L0 S_d``: the damping parameters
+# still re-derive A0, A1) and the second the model's ``A_inverse``; the loads are
+# outputs ``C(omega) x`` with ``C = L0 C_z`` and ``C_inverse = -L1 C_z / r0``.
+
+#: Outputs of the rolling loads on one wheel, in the order of ROLLING_OUTPUTS.
+def rolling_outputs(wheel: str) -> tuple[str, ...]:
+    """The rolling contact's load outputs of one wheel (``F_rail_{wheel}_x`` ...)."""
+    return tuple(f"{name[0]}_rail_{wheel}_{name[2:]}" if "_" in name else
+                 f"{name}_rail_{wheel}" for name in track.ROLLING_OUTPUTS)
+
+
+#: Units of :func:`rolling_outputs`.
+ROLLING_UNITS = ("N", "N", "N", "N.m", "N.m", "N.m")
+
+
+def _wheel_port(name: str, wheel: str) -> str:
+    """The free wheelset's port of a rolling-law input or output at ``wheel``
+    (``v_x`` -> ``v_{wheel}_x``, ``theta`` -> ``theta_{wheel}``, ``F_x`` ->
+    ``F_{wheel}_x``, ``T`` -> ``T_{wheel}``)."""
+    if name[:2] in ("v_", "d_", "F_", "M_"):
+        return f"{name[:2]}{wheel}_{name[2:]}"
+    return f"{name}_{wheel}"
+
+
+def rolling_law_matrices(params) -> tuple[np.ndarray, np.ndarray]:
+    """``(L0, L1)`` of ``f = L0 z + L1 z / V`` for one wheel's
+    :class:`~wheelset.vehicle.track.RollingContactParameters`, from the law
+    :func:`~wheelset.vehicle.track.rolling_contact_force` itself at the travel speeds
+    1 and 2 m/s (exact but for the round-off of two evaluations: the law is linear in
+    ``1/V``)."""
+    r0 = params.rolling_radius
+    n_in = len(track.ROLLING_INPUTS)
+    at = {}
+    for speed in (1.0, 2.0):
+        at[speed] = np.column_stack([track.rolling_contact_force(params, -speed / r0, *e)
+                                     for e in np.eye(n_in)])
+    L1 = 2.0 * (at[1.0] - at[2.0])
+    L0 = 2.0 * at[2.0] - at[1.0]
+    return L0, L1
+
+
+def with_rolling_contact(reduced: ReducedModel, contacts: dict,
+                         speed_range: tuple[float, float]) -> ReducedModel:
+    """The reduced free wheelset ``reduced`` rolling on the contacts ``contacts`` (wheel
+    -> :class:`~wheelset.vehicle.track.RollingContactParameters`) over the spin speeds
+    ``speed_range`` (``(lowest, highest)`` [rad/s], both negative: forward travel),
+    with the wheels' loads from the contact appended as outputs
+    (:func:`rolling_outputs`).  Every input of the free wheelset stays: the journal
+    forces (the primary suspension's cut), and forces on a wheel besides the contact's.
+
+    Raises
+    ------
+    ValueError
+        For a model that is not a free wheelset, has a contact inside already, lacks a
+        wheel of ``contacts``, or for a speed range that is not of forward travel inside
+        the model's ``[-speed_max, 0)``.
+    """
+    _check_free_wheelset(reduced, contacts)
+    low, high = (float(v) for v in speed_range)
+    if not (-reduced.speed_max <= low < high < 0.0):
+        raise ValueError(f"speed range: expected -speed_max = {-reduced.speed_max:g} <= "
+                         f"lowest < highest < 0 rad/s (forward travel, V = -omega r0 > 0), "
+                         f"found [{low!r}, {high!r}]")
+    k = reduced.mass.shape[0]
+    B, C = np.array(reduced.B), np.array(reduced.C)
+    stiffness = np.array(reduced.stiffness)
+    A_inverse = np.zeros_like(reduced.A0)
+    new_C, new_C_inverse, names = [], [], []
+    for wheel, params in contacts.items():
+        L0, L1 = rolling_law_matrices(params)
+        rows = [reduced.output_index(_wheel_port(n, wheel)) for n in track.ROLLING_INPUTS]
+        columns = [reduced.input_index(_wheel_port(n, wheel)) for n in track.ROLLING_OUTPUTS]
+        Cz, Bf = C[rows], B[:, columns]
+        if np.any(reduced.D[rows]) or np.any(Bf[:k]):
+            raise ValueError(f"contact: the wheel {wheel}'s motion outputs have feedthrough "
+                             "or its load inputs act on the displacements: not a free "
+                             "wheelset's ports")
+        # L0 reads displacements only, L1 rates only (asserted: the law's structure)
+        reads_rates = np.any(Cz[:, k:], axis=1)
+        assert not np.any(L0[:, reads_rates]) and not np.any(L1[:, ~reads_rates])
+        r0 = params.rolling_radius
+        stiffness -= reduced.mass @ (Bf[k:] @ L0 @ Cz[:, :k])
+        A_inverse -= (Bf @ L1 @ Cz) / r0
+        new_C.append(L0 @ Cz)
+        new_C_inverse.append(-(L1 @ Cz) / r0)
+        names += rolling_outputs(wheel)
+    n_new = len(names)
+    metadata = dict(reduced.metadata)
+    metadata["model_name"] = f"{metadata.get('model_name', 'wheelset')}_rolling"
+    metadata["speed_range"] = [low, high]
+    metadata["contact"] = {w: dict(dataclasses.asdict(p), model="rolling")
+                           for w, p in contacts.items()}
+    C_inverse = np.vstack([np.zeros_like(C)] + new_C_inverse)
+    model = dataclasses.replace(
+        reduced, C=np.vstack([C] + new_C),
+        D=np.vstack([reduced.D, np.zeros((n_new, reduced.n_inputs))]),
+        output_names=reduced.output_names + tuple(names),
+        output_units=reduced.output_units + ROLLING_UNITS * len(contacts),
+        stiffness=stiffness, stability_threshold=math.nan, metadata=metadata,
+        A_inverse=A_inverse, C_inverse=C_inverse)
+    A0, A1 = speed_affine(*model.second_order())
+    return dataclasses.replace(model, A0=A0, A1=A1)

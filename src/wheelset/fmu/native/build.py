@@ -42,8 +42,8 @@ from ..description import (BASE_UNITS, check_model_description, default_experime
                            in_schema_order, omega_bounds, output_dependencies,
                            variable_info)
 from ..options import (FmuOptions, TableCheck, checked_table, default_step, identifiers,
-                       speed_limit)
-from .header import HeaderData, model_header, variables
+                       speed_limit, table_shape)
+from .header import HeaderData, model_header, omega_start, variables
 
 RUNTIME = Path(__file__).with_name("runtime")
 #: The model's C files, the same in an FMU of either FMI version.
@@ -140,9 +140,12 @@ def state_nominals(reduced: ReducedModel, h: float, steps: int = 2000,
     input at speeds 0, ``speed_max/2`` and ``speed_max`` over ``steps`` steps of ``h``,
     floored at ``floor`` times the largest of its half of the state (coordinates or
     rates), so that a state the forces hardly reach still gets a usable tolerance."""
-    stepper = Stepper(reduced.A0, reduced.A1, reduced.B)
+    stepper = Stepper(reduced.A0, reduced.A1, reduced.B, inverse=reduced.A_inverse)
     largest = np.zeros(reduced.n_states)
-    for speed in (0.0, 0.5 * reduced.speed_max, reduced.speed_max):
+    low, high = reduced.speed_range
+    speeds = ((high, 0.5 * (low + high), low) if reduced.has_inverse_terms
+              else (0.0, 0.5 * reduced.speed_max, reduced.speed_max))
+    for speed in speeds:
         Ad, Bd = stepper.matrices(speed, h)
         x = np.zeros((reduced.n_states, reduced.n_inputs))
         for _ in range(steps):
@@ -258,6 +261,8 @@ def _entries(reduced: ReducedModel, options: FmuOptions) -> list[_Entry]:
             values["start"] = "0"
             if var.kind == "omega":
                 values.update(omega_bounds(reduced, options))
+                start = omega_start(reduced)
+                values["start"] = repr(start) if start else "0"
         elif var.kind == "output":
             attrs.update(causality="output", variability="continuous")
         elif var.kind == "parameter":
@@ -288,7 +293,12 @@ def _direct_dependencies(reduced: ReducedModel, options: FmuOptions) -> dict[str
     """
     depends = output_dependencies(reduced, options.feedthrough_tolerance)
     states = [v.name for v in variables(reduced) if v.kind == "state"]
-    return {name: depends[name] + [states[j] for j in np.flatnonzero(reduced.C[i])]
+    C = np.abs(reduced.C) + (0.0 if reduced.C_inverse is None else np.abs(reduced.C_inverse))
+    # an output with a term C_inverse x / omega depends on omega directly
+    by_speed = (np.zeros(len(C), bool) if reduced.C_inverse is None
+                else np.any(reduced.C_inverse != 0, axis=1))
+    return {name: ["omega"] * bool(by_speed[i]) + depends[name]
+            + [states[j] for j in np.flatnonzero(C[i])]
             for i, name in enumerate(reduced.output_names)}
 
 
@@ -523,11 +533,17 @@ def check_binary_steps(fmu: Path, reduced: ReducedModel, h: float, limit: float,
     top = reduced.speed_max
     b = 2.0 * reduced.damping_stiffness_coefficient or 1e-4
     damped = reduced.with_damping(reduced.damping_mass_coefficient, b)
-    cases = ([(reduced, w, {}) for w in np.linspace(-top, top, speeds)]
-             + [(reduced, w, {}) for w in (-limit, -(top + limit) / 2, (top + limit) / 2,
-                                           limit)]
-             + [(damped, w, {"damping_stiffness_coefficient": b})
-                for w in np.linspace(-top, top, 11)])
+    if reduced.has_inverse_terms:  # no speed beyond the range: refused
+        shape = table_shape(reduced, h)
+        cases = ([(reduced, w, {}) for w in shape.grid(speeds)]
+                 + [(damped, w, {"damping_stiffness_coefficient": b})
+                    for w in shape.grid(11)])
+    else:
+        cases = ([(reduced, w, {}) for w in np.linspace(-top, top, speeds)]
+                 + [(reduced, w, {}) for w in (-limit, -(top + limit) / 2,
+                                               (top + limit) / 2, limit)]
+                 + [(damped, w, {"damping_stiffness_coefficient": b})
+                    for w in np.linspace(-top, top, 11)])
     rng = np.random.default_rng(8)
     worst = 0.0
     with tempfile.TemporaryDirectory(prefix="wheelset_check_") as tmp:

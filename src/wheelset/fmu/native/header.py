@@ -99,6 +99,16 @@ class HeaderData:
     speed_limit: float  #: [rad/s], the largest ``|omega|`` the FMU admits
 
 
+def omega_start(reduced: ReducedModel) -> float:
+    """The start value of ``omega`` [rad/s]: 0, or for a model with terms in ``1/omega``
+    (which refuses a speed outside its range) ``metadata["omega_start"]``, else the
+    range's middle."""
+    if not reduced.has_inverse_terms:
+        return 0.0
+    low, high = reduced.speed_range
+    return float(reduced.metadata.get("omega_start", 0.5 * (low + high)))
+
+
 def model_header(reduced: ReducedModel, data: HeaderData) -> str:
     """The text of ``model_data.h``."""
     n, m, p = reduced.n_states, reduced.n_inputs, reduced.n_outputs
@@ -109,6 +119,11 @@ def model_header(reduced: ReducedModel, data: HeaderData) -> str:
                          f"{table.coefficients.shape}")
     threshold = reduced.stability_threshold
     known = math.isfinite(threshold)
+    low, high = table.low, table.speed_max
+    if (low, high) != reduced.speed_range:
+        raise ValueError(f"speed table: covers [{low}, {high}] rad/s, the model "
+                         f"{reduced.speed_range}")
+    start = omega_start(reduced)
     all_variables = variables(reduced)
     first = {kind: next(v.value_reference for v in all_variables if v.kind == kind)
              for kind in ("input", "output", "state", "derivative")}
@@ -129,6 +144,13 @@ def model_header(reduced: ReducedModel, data: HeaderData) -> str:
         f"#define N_INPUTS {m}",
         f"#define N_OUTPUTS {p}",
         f"#define SPEED_MAX {c_double(reduced.speed_max)} /* {reduced.speed_max!r} rad/s */",
+        "/* the speed tables' range and variable (log|omega|: a model with terms in 1/omega,",
+        " * which refuses a speed outside the range) */",
+        f"#define SPEED_LOW {c_double(low)} /* {low!r} rad/s */",
+        f"#define SPEED_HIGH {c_double(high)} /* {high!r} rad/s */",
+        f"#define TABLE_LOGARITHMIC {int(table.logarithmic)}",
+        f"#define HAS_INVERSE {int(reduced.has_inverse_terms)}",
+        f"#define OMEGA_START {c_double(start)} /* {start!r} rad/s */",
         f"#define SPEED_LIMIT {c_double(data.speed_limit)} /* {data.speed_limit!r} rad/s */",
         f"#define HAS_STABILITY_THRESHOLD {int(known)}",
         f"#define STABILITY_THRESHOLD {c_double(threshold if known else 0.0)}"
@@ -171,6 +193,11 @@ def model_header(reduced: ReducedModel, data: HeaderData) -> str:
         c_array("C", reduced.C, "C, the outputs"),
         c_array("D", reduced.D, "D, the feedthrough"),
     ]
+    if reduced.has_inverse_terms:
+        parts.append(c_array("A_INVERSE", reduced.A_inverse,
+                             "A_inverse [rad/s^2]: A(omega) gains A_inverse/omega"))
+        parts.append(c_array("C_INVERSE", reduced.C_inverse,
+                             "C_inverse [rad/s]: the outputs gain C_inverse x/omega"))
     for name, matrix in damping_derivatives(reduced).items():
         parts.append(c_array(name, matrix, f"{name}, for a change of the damping "
                                            "coefficients"))
@@ -178,7 +205,7 @@ def model_header(reduced: ReducedModel, data: HeaderData) -> str:
                                                           "(Model Exchange tolerances)"))
     parts.append(c_array("TABLE_COEFFICIENTS", np.transpose(table.coefficients, (0, 2, 1)),
                          f"speed table: Chebyshev coefficients c_k of Phi = [Ad | Bd] over "
-                         f"|omega| <= SPEED_MAX at h = DEFAULT_STEP, k = 0..{table.degree}, "
+                         f"[SPEED_LOW, SPEED_HIGH] at h = DEFAULT_STEP, k = 0..{table.degree}, "
                          "each block transposed (column-major Phi)"))
     parts.append("#endif")
     return "\n".join(parts) + "\n"

@@ -28,6 +28,11 @@ Status model_initialize(ModelInstance *instance) {
     instance->system.A0 = instance->A0;
     instance->system.A1 = instance->A1;
     instance->system.B = B;
+#if HAS_INVERSE
+    instance->system.A_inverse = A_INVERSE;
+#else
+    instance->system.A_inverse = NULL;
+#endif
     instance->system.n_ramps = N_RAMPS;
     instance->system.ramp_position = RAMP_POSITION;
     instance->system.ramp_rate = RAMP_RATE;
@@ -57,7 +62,7 @@ void model_free(ModelInstance *instance) {
 void model_set_start_values(ModelInstance *instance) {
     ModelValues *v = &instance->values;
     v->time = 0.0;
-    v->omega = 0.0;
+    v->omega = OMEGA_START;
     memset(v->u, 0, sizeof v->u);
     memset(v->x, 0, sizeof v->x);
     v->damping_mass_coefficient = DAMPING_MASS_COEFFICIENT;
@@ -132,7 +137,9 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
     slot->in_use = true;
     slot->last_use = ++instance->table_clock;
     slot->table.h = h;
-    slot->table.speed_max = SPEED_MAX;
+    slot->table.speed_min = SPEED_LOW;
+    slot->table.speed_max = SPEED_HIGH;
+    slot->table.logarithmic = TABLE_LOGARITHMIC;
 
     if (instance->threshold_known && same_step(h, DEFAULT_STEP)) {
         /* the table of the build, checked there over a fine speed grid */
@@ -150,7 +157,7 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
                         "out of memory for a speed table: every step is a matrix exponential");
             break;
         }
-        if (speed_table_fit(&instance->system, h, SPEED_MAX, degree, c, &instance->work) != 0) {
+        if (speed_table_fit(&instance->system, &slot->table, degree, c, &instance->work) != 0) {
             release(&instance->host, c);
             break;
         }
@@ -280,7 +287,7 @@ static void warn_speed(ModelInstance *instance, const double *phi) {
 
 /* ------------------------------------------------------------------ variables */
 
-/* y = C x + D u */
+/* y = C x + D u [+ C_inverse x / omega] */
 static void outputs(const ModelInstance *instance, const double *x, const double *u,
                     double *y) {
     memset(y, 0, sizeof(double) * N_OUTPUTS);
@@ -288,6 +295,14 @@ static void outputs(const ModelInstance *instance, const double *x, const double
         for (int i = 0; i < N_OUTPUTS; i++) y[i] += instance->CT[j * N_OUTPUTS + i] * x[j];
     for (int j = 0; j < N_INPUTS; j++)
         for (int i = 0; i < N_OUTPUTS; i++) y[i] += instance->DT[j * N_OUTPUTS + i] * u[j];
+#if HAS_INVERSE
+    const double inverse = 1.0 / instance->values.omega;
+    for (int i = 0; i < N_OUTPUTS; i++) {
+        double sum = 0.0;
+        for (int j = 0; j < N_STATES; j++) sum += C_INVERSE[i * N_STATES + j] * x[j];
+        y[i] += inverse * sum;
+    }
+#endif
 }
 
 static void update_outputs(ModelInstance *instance) {
@@ -326,6 +341,11 @@ Status model_derivatives(ModelInstance *instance, double *dx) {
         double sum = 0.0;
         const double *a0 = instance->A0 + i * N_STATES, *a1 = instance->A1 + i * N_STATES;
         for (int j = 0; j < N_STATES; j++) sum += (a0[j] + v->omega * a1[j]) * v->x[j];
+#if HAS_INVERSE
+        double creep = 0.0;
+        for (int j = 0; j < N_STATES; j++) creep += A_INVERSE[i * N_STATES + j] * v->x[j];
+        sum += creep / v->omega;
+#endif
         for (int j = 0; j < N_INPUTS; j++) sum += B[i * N_INPUTS + j] * v->u[j];
         dx[i] = sum;
     }
@@ -393,17 +413,33 @@ Status model_directional_derivative(ModelInstance *instance, ValueReference unkn
         }
         if (derivative && kind == KNOWN_STATE) {
             partial = instance->A0[i * N_STATES + j] + v->omega * instance->A1[i * N_STATES + j];
+#if HAS_INVERSE
+            partial += A_INVERSE[i * N_STATES + j] / v->omega;
+#endif
         } else if (derivative && kind == KNOWN_INPUT) {
             partial = B[i * N_INPUTS + j];
         } else if (derivative) {
             partial = 0.0;
             for (int l = 0; l < N_STATES; l++) partial += instance->A1[i * N_STATES + l] * v->x[l];
+#if HAS_INVERSE
+            double creep = 0.0;  /* d(A_inverse x / omega)/d(omega) */
+            for (int l = 0; l < N_STATES; l++) creep += A_INVERSE[i * N_STATES + l] * v->x[l];
+            partial -= creep / (v->omega * v->omega);
+#endif
         } else if (kind == KNOWN_STATE) {
             partial = instance->CT[j * N_OUTPUTS + i];
+#if HAS_INVERSE
+            partial += C_INVERSE[i * N_STATES + j] / v->omega;
+#endif
         } else if (kind == KNOWN_INPUT) {
             partial = instance->DT[j * N_OUTPUTS + i];
         } else {
             partial = 0.0;
+#if HAS_INVERSE
+            double creep = 0.0;  /* d(C_inverse x / omega)/d(omega) */
+            for (int l = 0; l < N_STATES; l++) creep += C_INVERSE[i * N_STATES + l] * v->x[l];
+            partial = -creep / (v->omega * v->omega);
+#endif
         }
         sum += partial * seed[k];
     }
@@ -463,7 +499,20 @@ Status model_set_real(ModelInstance *instance, ValueReference vr, double value) 
                         value, SPEED_LIMIT, SPEED_LIMIT / SPEED_MAX, SPEED_MAX);
             return StatusError;
         }
+#if HAS_INVERSE
+        if (!(value >= SPEED_LOW * (1.0 + SPEED_TOLERANCE) &&
+              value <= SPEED_HIGH * (1.0 - SPEED_TOLERANCE))) {
+            log_message(&instance->host, StatusError, "logStatusError",
+                        "value refused, state unchanged: omega = %.10g rad/s is outside the "
+                        "speed range [%g, %g] rad/s of the wheelset rolling on its contacts "
+                        "(the creep forces divide by the travel speed V = -omega*r0; below "
+                        "|omega| = %g rad/s they are not modelled)",
+                        value, SPEED_LOW, SPEED_HIGH, fabs(SPEED_HIGH));
+            return StatusError;
+        }
+#endif
         v->omega = value;
+        instance->outputs_valid = false; /* C_inverse x / omega */
     } else if (vr >= VR_INPUTS && vr < VR_INPUTS + N_INPUTS) {
         v->u[vr - VR_INPUTS] = value;
         instance->outputs_valid = instance->derivatives_valid = false;
@@ -506,7 +555,8 @@ Status model_do_step(ModelInstance *instance, double h) {
     }
     use_damping(instance);
     const double omega = v->omega;
-    const SpeedTable *table = fabs(omega) <= SPEED_MAX ? table_for(instance, h) : NULL;
+    const SpeedTable *table =
+        omega >= SPEED_LOW && omega <= SPEED_HIGH ? table_for(instance, h) : NULL;
     /* A speed that changes every step (a run-up) is stepped straight from the table; a
      * speed held for a second step forms Phi, which later steps reuse.  The choice
      * depends on the instance's values alone (not on what is cached), so a restored

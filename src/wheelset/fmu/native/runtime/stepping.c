@@ -36,6 +36,13 @@ int zoh(const SpeedAffine *system, double omega, double h, double *phi, StepWork
             big[i * na + j] = (system->A0[i * n + j] + omega * system->A1[i * n + j]) * h;
         for (int j = 0; j < m; j++) big[i * na + n + j] = system->B[i * m + j] * h;
     }
+    if (system->A_inverse != NULL) {
+        const double inverse = 1.0 / omega;
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++)
+                big[i * na + j] = (system->A0[i * n + j] + omega * system->A1[i * n + j] +
+                                   inverse * system->A_inverse[i * n + j]) * h;
+    }
     for (int k = 0; k < system->n_ramps; k++)
         big[(n + system->ramp_position[k]) * na + n + system->ramp_rate[k]] = h;
     if (expm(na, big, work->exponential, work->expm) != 0) return -1;
@@ -49,10 +56,36 @@ void chebyshev_weights(int degree, double s, double *weights) {
     for (int k = 2; k <= degree; k++) weights[k] = 2.0 * s * weights[k - 1] - weights[k - 2];
 }
 
+/* The range's ends in the series' variable. */
+static void table_ends(const SpeedTable *table, double *a, double *b) {
+    if (!table->logarithmic) {
+        *a = table->speed_min;
+        *b = table->speed_max;
+        return;
+    }
+    const double low = fabs(table->speed_min), high = fabs(table->speed_max);
+    *a = log(fmin(low, high));
+    *b = log(fmax(low, high));
+}
+
+double speed_table_variable(const SpeedTable *table, double omega) {
+    double a, b;
+    table_ends(table, &a, &b);
+    const double t = table->logarithmic ? log(fabs(omega)) : omega;
+    return (2.0 * t - (a + b)) / (b - a);
+}
+
+double speed_table_speed(const SpeedTable *table, double s) {
+    double a, b;
+    table_ends(table, &a, &b);
+    const double t = 0.5 * (a + b) + 0.5 * (b - a) * s;
+    return table->logarithmic ? copysign(exp(t), table->speed_max) : t;
+}
+
 void speed_table_matrices(const SpeedTable *table, int n, int m, double omega, double *phi,
                           double *weights) {
     const size_t size = (size_t)n * (size_t)(n + m);
-    chebyshev_weights(table->degree, omega / table->speed_max, weights);
+    chebyshev_weights(table->degree, speed_table_variable(table, omega), weights);
     const double *c = table->coefficients;
     for (size_t e = 0; e < size; e++) phi[e] = weights[0] * c[e];
     for (int k = 1; k <= table->degree; k++) {
@@ -98,7 +131,7 @@ static bool cpu_has_avx2_fma(void) { return false; }
 
 void speed_table_step(const SpeedTable *table, int n, int m, double omega, const double *z,
                       double *x_next, StepWork *work) {
-    chebyshev_weights(table->degree, omega / table->speed_max, work->weights);
+    chebyshev_weights(table->degree, speed_table_variable(table, omega), work->weights);
 #ifdef WIDE_KERNELS
     if (work->wide) {
         table_step_avx2(table, n, m, z, x_next, work->weights);
@@ -120,7 +153,7 @@ void step_apply(const double *phi, int n, int m, const double *z, double *x_next
     apply_baseline(phi, n, m, z, x_next);
 }
 
-int speed_table_fit(const SpeedAffine *system, double h, double speed_max, int degree,
+int speed_table_fit(const SpeedAffine *system, const SpeedTable *table, int degree,
                     double *coefficients, StepWork *work) {
     const int points = degree + 1;
     const int n = system->n, na = system->n + system->m;
@@ -128,7 +161,8 @@ int speed_table_fit(const SpeedAffine *system, double h, double speed_max, int d
     memset(coefficients, 0, sizeof(double) * size * (size_t)points);
     for (int j = 0; j < points; j++) {
         const double angle = PI * (j + 0.5) / points;
-        if (zoh(system, speed_max * cos(angle), h, work->phi_exact, work) != 0) return -1;
+        const double omega = speed_table_speed(table, cos(angle));
+        if (zoh(system, omega, table->h, work->phi_exact, work) != 0) return -1;
         for (int k = 0; k <= degree; k++) {
             const double w = (k == 0 ? 1.0 : 2.0) * cos(k * angle) / points;
             double *ck = coefficients + (size_t)k * size;
@@ -157,7 +191,7 @@ double speed_table_error(const SpeedAffine *system, const SpeedTable *table, Ste
     const int n = system->n, na = system->n + system->m, checks = table->degree + 2;
     double worst = 0.0;
     for (int i = 0; i < checks; i++) {
-        const double omega = table->speed_max * cos(PI * i / (checks - 1));
+        const double omega = speed_table_speed(table, cos(PI * i / (checks - 1)));
         if (zoh(system, omega, table->h, work->phi_exact, work) != 0) return -1.0;
         speed_table_matrices(table, n, system->m, omega, work->phi_table, work->weights);
         const double ad = block_error(work->phi_table, work->phi_exact, n, na, 0, n);

@@ -1,4 +1,4 @@
-/* Exact zero-order-hold steps of x' = (A0 + omega*A1) x + B u, and the speed tables.
+/* Exact zero-order-hold steps of x' = A(omega) x + B u, and the speed tables.
  *
  * Mirrors wheelset/reduction/stepping.py.  Over a step of h with omega and u held:
  *
@@ -27,12 +27,15 @@
 
 #include "expm.h"
 
-/* x' = (A0 + omega*A1) x + B u; row-major, A0 and A1 n x n, B n x m.  Over a step the
- * inputs u[ramp_position[k]] move with the rates u[ramp_rate[k]] (k < n_ramps), the
- * others are held: u(t + s) = (I + s N) u with N[position][rate] = 1. */
+/* x' = (A0 + omega*A1 [+ A_inverse/omega]) x + B u; row-major, A0, A1 and A_inverse
+ * n x n (A_inverse NULL: none; a wheelset rolling on its contacts has it, the creep
+ * forces' 1/V), B n x m.  Over a step the inputs u[ramp_position[k]] move with the
+ * rates u[ramp_rate[k]] (k < n_ramps), the others are held: u(t + s) = (I + s N) u
+ * with N[position][rate] = 1. */
 typedef struct {
     int n, m;
     const double *A0, *A1, *B;
+    const double *A_inverse;
     int n_ramps;
     const int *ramp_position, *ramp_rate;
 } SpeedAffine;
@@ -52,10 +55,19 @@ typedef struct {
 
 typedef struct {
     double h;                   /* step size [s] */
-    double speed_max;           /* the table covers [-speed_max, speed_max] [rad/s] */
+    double speed_min;           /* the table covers [speed_min, speed_max] [rad/s] */
+    double speed_max;
+    /* the series' variable: omega (false), or log|omega| over a range of one sign
+     * (true: a step matrix with a term in 1/omega, entire in log|omega|) */
+    bool logarithmic;
     int degree;                 /* highest Chebyshev degree */
     const double *coefficients; /* (degree + 1) blocks of n (n + m), each column-major */
 } SpeedTable;
+
+/* s in [-1, 1] of omega in the table's range (omega / speed_max for a symmetric range,
+ * exactly), and the speed of s. */
+double speed_table_variable(const SpeedTable *table, double omega);
+double speed_table_speed(const SpeedTable *table, double s);
 
 /* Doubles of scratch space in a StepWork for n states and m inputs (pivots: n + m ints). */
 size_t step_work_doubles(int n, int m);
@@ -67,7 +79,7 @@ int zoh(const SpeedAffine *system, double omega, double h, double *phi, StepWork
 /* T_0(s) .. T_degree(s). */
 void chebyshev_weights(int degree, double s, double *weights);
 
-/* Phi (column-major) from the table at |omega| <= speed_max. */
+/* Phi (column-major) from the table at omega in its range. */
 void speed_table_matrices(const SpeedTable *table, int n, int m, double omega, double *phi,
                           double *weights);
 
@@ -80,9 +92,10 @@ void speed_table_step(const SpeedTable *table, int n, int m, double omega, const
 void step_apply(const double *phi, int n, int m, const double *z, double *x_next,
                 const StepWork *work);
 
-/* Fill coefficients ((degree + 1) n (n + m) doubles) for step h over the speed range.
- * 0 or -1 (a matrix exponential failed). */
-int speed_table_fit(const SpeedAffine *system, double h, double speed_max, int degree,
+/* Fill coefficients ((degree + 1) n (n + m) doubles) for the table's step h over its
+ * speed range (h, the range and the variable set in *table). 0 or -1 (a matrix
+ * exponential failed). */
+int speed_table_fit(const SpeedAffine *system, const SpeedTable *table, int degree,
                     double *coefficients, StepWork *work);
 
 /* Worst relative error of the table at its check speeds: max over the speeds of
