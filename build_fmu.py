@@ -2,7 +2,8 @@
 
     python build_fmu.py [MODEL] [--fmax HZ | --modes N] [--backend native|pythonfmu]
                         [--fmi 2|3] [--supports ground|free]
-                        [--contact linear [--system SYSTEM.toml]]
+                        [--contact linear|rolling [--system SYSTEM.toml]
+                         [--min-speed M/S]]
                         [-o build/NAME.fmu] [--quiet]
 
 Reduces the model (default ``models/ru1sh_wheelset.toml``), packages the FMU (atomically:
@@ -12,7 +13,10 @@ Python slave; ``--fmi 3``: an FMI 3.0 FMU from the same C model, named
 ``NAME_fmi3.fmu`` with model identifier ``...Fmi3``; ``--supports free --contact
 linear``: the free wheelset standing on the linear wheel-rail contacts of a system file,
 default ``systems/closed_loop.toml``, the rails' motion as inputs, FMU
-``NAME_free_contact.fmu``), checks its speed table against
+``NAME_free_contact.fmu``; ``--contact rolling``: the free wheelset rolling on the
+coned-tread contacts of a rolling-contact system file, default ``systems/hunting.toml``,
+its linear creep forces' ``1/V`` in the speed tables, forward travel from ``--min-speed``
+[m/s] up, FMU ``NAME_free_rolling.fmu``), checks its speed table against
 the exact steps over a fine speed grid, checks its model description with fmpy,
 validates it in the time domain against the full finite-element model, writes the
 report under ``build/`` and prints the result table.  Exit status 0 when every target is met; 1 when a
@@ -28,6 +32,7 @@ finished run into a failure.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import tempfile
@@ -54,6 +59,9 @@ from wheelset.progress import Stages, wanted  # noqa: E402
 from wheelset.reduction import ReductionOptions  # noqa: E402
 from wheelset.threads import blas_threads  # noqa: E402
 from wheelset.vehicle import embedded_contact  # noqa: E402
+from wheelset.vehicle.embedded_contact import (MIN_TRAVEL_SPEED,  # noqa: E402
+                                               contact_description)
+from wheelset.vehicle.system import rolling_inside_reference  # noqa: E402
 
 PROG = "build_fmu.py"
 
@@ -68,13 +76,20 @@ def parse(argv):
     parser.add_argument("--supports", choices=SUPPORTS, default="ground",
                         help="ground: bearings are springs to a fixed axle box (default); "
                              "free: the journals are force inputs (FMU NAME_free)")
-    parser.add_argument("--contact", choices=("none", "linear"), default="none",
+    parser.add_argument("--contact", choices=("none", "linear", "rolling"), default="none",
                         help="linear: the wheel-rail contacts inside the FMU (with "
                              "--supports free): rail positions and rates in, contact forces "
-                             "out (FMU NAME_free_contact)")
-    parser.add_argument("--system", default="systems/closed_loop.toml",
-                        help="system file whose [contact] gives the contact springs and "
-                             "dampers of --contact linear (default systems/closed_loop.toml)")
+                             "out (FMU NAME_free_contact); rolling: the rolling contacts on "
+                             "the coned tread, creep forces included, their loads out (FMU "
+                             "NAME_free_rolling)")
+    parser.add_argument("--system", default=None,
+                        help="system file whose [contact] gives the contacts (default "
+                             "systems/closed_loop.toml for --contact linear, "
+                             "systems/hunting.toml for --contact rolling)")
+    parser.add_argument("--min-speed", type=float, default=MIN_TRAVEL_SPEED,
+                        help="--contact rolling: the lowest travel speed the FMU admits "
+                             f"[m/s] (default {MIN_TRAVEL_SPEED:g}; the creep forces divide "
+                             "by it, and below it the FMU refuses omega)")
     parser.add_argument("--backend", choices=BACKENDS, default="native",
                         help="native (C, no Python at run time; default) or pythonfmu")
     parser.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
@@ -90,22 +105,38 @@ def parse(argv):
     if args.contact != "none" and args.backend != "native":
         parser.error(f"--contact {args.contact}: only the native backend builds it (its "
                      "rail positions ramp with their rates over a step)")
+    if args.system is None:
+        args.system = ("systems/hunting.toml" if args.contact == "rolling"
+                       else "systems/closed_loop.toml")
+    if not (math.isfinite(args.min_speed) and args.min_speed > 0):
+        parser.error(f"--min-speed: expected a positive travel speed [m/s], found "
+                     f"{args.min_speed!r}")
     if args.fmi != 2 and args.backend != "native":
         parser.error(f"--fmi {args.fmi}: only the native backend builds FMI {args.fmi}.0 "
                      f"FMUs (the {args.backend} backend builds FMI 2.0)")
     return args
 
 
+def speed_range_text(reduced) -> str:
+    """The speeds the FMU's tables (and its Model Exchange) cover, in words."""
+    if reduced.has_inverse_terms:
+        low, high = reduced.speed_range
+        return f"{low:g} <= omega <= {high:g} rad/s"
+    return f"|omega| <= {reduced.speed_max:g} rad/s"
+
+
 def euler_report(reduced) -> str:
     """The forward-Euler step limit of Model Exchange over the admitted speed range."""
-    limit, euler = speed_limit(reduced), euler_limit(reduced)
+    euler = euler_limit(reduced)
+    admitted = (speed_range_text(reduced) if reduced.has_inverse_terms
+                else f"|omega| <= {speed_limit(reduced):g} rad/s")
     left_out = (f"; eigenvalues damped less than zeta = {statespace.MARGINAL_DAMPING:g} "
                 "(undamped, growing or at a stability threshold) left out"
                 if euler.marginal else "")
     lam = euler.eigenvalue
     pair = f" +- {abs(lam.imag):.6g}i" if lam.imag else ""
-    return (f"Model Exchange: forward Euler stable below {euler.step:.3g} s over |omega| <= "
-            f"{limit:g} rad/s (lambda = {lam.real:.6g}{pair} 1/s at omega = "
+    return (f"Model Exchange: forward Euler stable below {euler.step:.3g} s over "
+            f"{admitted} (lambda = {lam.real:.6g}{pair} 1/s at omega = "
             f"{euler.speed:g} rad/s{left_out}); an implicit integrator has no such limit")
 
 
@@ -129,6 +160,13 @@ def build_and_validate(args, stage: Stages) -> int:
         laws = embedded_contact.laws_from_system(args.system, model)
         reduced = embedded_contact.with_contact(reduced, laws)
         print(f"contact inside: {embedded_contact.summary(laws)} (from {args.system})")
+    elif args.contact == "rolling":
+        desc = contact_description(args.system, model, "rolling")
+        reduced = embedded_contact.rolling_fmu_model(reduced, desc, args.min_speed)
+        low, high = reduced.speed_range
+        print(f"rolling contact inside: {embedded_contact.rolling_summary(desc.contacts)} "
+              f"(from {args.system}); forward travel from {args.min_speed:g} m/s, "
+              f"{low:g} <= omega <= {high:g} rad/s")
     name = reduced.metadata["model_name"]  # the model's, with the variant
     if args.fmi != 2:
         name = f"{name}_fmi{args.fmi}"  # the FMU, its report and its plots
@@ -147,25 +185,30 @@ def build_and_validate(args, stage: Stages) -> int:
         print(f"built {target} (FMI {args.fmi}.0, model identifier {identifier}, "
               f"{reduced.n_states} states, default step {default_step(reduced):g} s, "
               f"{args.backend} backend); model description valid")
-        print(f"speed table: Chebyshev degree {check.table.degree} over |omega| <= "
-              f"{reduced.speed_max:g} rad/s; worst relative step error {check.worst_error:.1e} "
+        variable = " in log|omega|" if check.table.logarithmic else ""
+        print(f"speed table: Chebyshev degree {check.table.degree}{variable} over "
+              f"{speed_range_text(reduced)}; worst relative step error {check.worst_error:.1e} "
               f"over {check.speeds} speeds (target {check.tolerance:.1e}"
               + ("" if check.tolerance == TABLE_TOLERANCE else
                  ": the exact step's own accuracy, with a margin, above 1e-12") + ")")
         print(euler_report(reduced))
         if check.binary_error == check.binary_error:  # not nan: the native binary ran
+            beyond = "" if reduced.has_inverse_terms else ", above it"
             print(f"compiled Linux binary: steps from random states (101 speeds over the "
-                  f"range, above it, changed damping) equal exact steps to "
+                  f"range{beyond}, changed damping) equal exact steps to "
                   f"{check.binary_error:.1e} relative (target {2 * check.tolerance:.1e}: "
                   "the table's and the runtime's own)")
         with atomic_path(out / f"{name}_fmu_model.npz") as tmp_npz:
             statespace.save(reduced, tmp_npz)
         stage("validating the FMU in the time domain against the full model")
-        matrices = None
+        matrices = full_system = None
         if args.contact == "linear":  # the full model stands on the same contact
             matrices = embedded_contact.full_matrices(
                 model, assemble(model, supports="free"), laws)
-        report = validate(str(candidate), model, reduced, matrices=matrices)
+        elif args.contact == "rolling":  # the full model rolls on the same contact
+            full_system = rolling_inside_reference(desc).modes_below
+        report = validate(str(candidate), model, reduced, matrices=matrices,
+                          full_system=full_system)
         stem = f"{name}_fmu_validation"
         figures = {
             "Identified and FE poles": plots.pole_map(report, out / f"{stem}_poles.png").name,

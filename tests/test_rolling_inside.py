@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from wheelset.fe.assembly import rigid_motions
 from wheelset.vehicle import coupled, embedded_contact, hunting, system, track
 
 from test_suspension_cut import ROOT
@@ -48,29 +47,9 @@ def rolling(desc, free):
 
 @pytest.fixture(scope="module")
 def full(desc):
-    """The full finite-element wheelset rolling on the description's contacts, no
-    suspension (the FMU's journals are force inputs), the axle not compressed (the FMU
-    is linear about the unloaded axle, as the rolling-contact component's co-simulation),
-    and ``T``: the motions with the rigid spin held, the M-orthogonal complement of the
-    spin (the reduced model's basis spans no spin)."""
-    reference = system.hunting_reference(desc, compressed_axle=False)
-    built = hunting.build_system(desc.model, reference.contact,
-                                 hunting.Suspension(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
-    load = 0.5 * built.contact.axle_load
-    axle = hunting._axle_under_axial_force(built.matrices, built.geometry.wheel_nodes,
-                                           -load * math.tan(built.contact.angle))
-    built = dataclasses.replace(built, K_fixed=(built.K_fixed - axle).tocsr())
-    spin = rigid_motions(built.matrices.mesh.nodes)[:, [1]]
-    return built, sla.null_space((built.matrices.M @ spin).T)
-
-
-def full_state_matrix(full, omega: float, r0: float) -> np.ndarray:
-    built, T = full
-    lin = hunting.linear_model(built, -omega * r0)
-    M, C, K = (T.T @ (X @ T) for X in (lin.M, lin.C, lin.K))
-    k = M.shape[0]
-    return np.block([[np.zeros((k, k)), np.eye(k)],
-                     [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    """The full finite-element wheelset on the same contacts, no suspension, the axle not
+    compressed, the spin held (:func:`system.rolling_inside_reference`)."""
+    return system.rolling_inside_reference(desc)
 
 
 def test_the_law_matrices_are_the_law(desc):
@@ -95,8 +74,7 @@ def test_rolling_inside_matches_the_full_wheelset_on_the_cone(rolling, full, des
     suspension grows at every speed (the kinematic oscillation), and it is among them."""
     from wheelset.fe.eigen import match_eigenvalues
 
-    r0 = desc.contacts["left_wheel"].rolling_radius
-    lam = np.linalg.eigvals(full_state_matrix(full, omega, r0))
+    lam = np.linalg.eigvals(full.state_matrix(omega))
     lam = lam[(np.abs(lam) > 1.0) & (np.abs(lam) < 2 * math.pi * 250.0) & (lam.imag >= 0)]
     reduced = rolling.elastic_eigenvalues(omega)
     match = match_eigenvalues(lam, reduced)
@@ -105,6 +83,26 @@ def test_rolling_inside_matches_the_full_wheelset_on_the_cone(rolling, full, des
     print(f"\nomega = {omega}: {len(lam)} modes below 250 Hz, worst {errors.max():.1e}")
     assert len(lam) >= 6 and errors.max() < 1e-6
     assert lam.real.max() > 0  # the kinematic oscillation, unrestrained
+
+
+def test_slow_rolling_is_klingels_kinematic_oscillation(rolling, desc):
+    """Closed form: rolling slowly, the wheelset's lowest oscillation is Klingel's
+    kinematic one, ``f = V / (2 pi sqrt(r0 a0 / lambda))``; the inertia the kinematic
+    argument leaves out shifts it by a relative ``O(V^2)`` (measured 1.1e-4 at 7.2 m/s,
+    4.1e-4 at 14.4 m/s: a ratio of 3.7 for twice the speed).  Held: below 3e-4 and
+    1e-3, and a ratio between 3 and 5 (4 for V^2)."""
+    p = desc.contacts["left_wheel"]
+    errors = []
+    for omega in (-15.0, -30.0):
+        lam = rolling.elastic_eigenvalues(omega)
+        lowest = lam[lam.imag > 0][np.argmin(np.abs(lam[lam.imag > 0]))]
+        speed = -omega * p.rolling_radius
+        klingel = speed / hunting.klingel_wavelength(p.rolling_radius, p.semi_distance,
+                                                      p.conicity)
+        errors.append(abs(lowest.imag / (2 * math.pi) - klingel) / klingel)
+    print(f"\nrelative to Klingel: {errors[0]:.2e}, {errors[1]:.2e}")
+    assert errors[0] < 3e-4 and errors[1] < 1e-3
+    assert 3.0 < errors[1] / errors[0] < 5.0
 
 
 def test_speed_range_and_inverse_terms_are_validated(rolling, free, desc):
@@ -208,9 +206,8 @@ def test_rolling_fmu_pulse_response(rolling_fmu, rolling, full, desc):
         for j, name in enumerate(embedded_contact.rolling_outputs(wheel)):
             assert np.abs(result[name] - law[:, j]).max() < 1e-12 * np.abs(law[:, j]).max()
     # the full model, spin held, the same held forces
-    built, T = full
-    r0 = desc.contacts["left_wheel"].rolling_radius
-    A = full_state_matrix(full, omega, r0)
+    built, T = full.system, full.basis
+    A = full.state_matrix(omega)
     points = coupled.interface_points(desc.model, built.matrices)
     k = T.shape[1]
     M = T.T @ (built.matrices.M @ T)
@@ -307,4 +304,51 @@ def test_the_pythonfmu_backend_refuses_the_rolling_model(rolling, tmp_path):
 
     with pytest.raises(FmuBuildError, match="terms in 1/omega"):
         build_fmu(rolling, tmp_path / "x.fmu")
+    assert not (tmp_path / "x.fmu").exists()
+
+
+# ------------------------------------------------------------------ build_fmu.py
+
+def test_build_fmu_builds_and_validates_the_rolling_fmu(tmp_path):
+    """``build_fmu.py --supports free --contact rolling``: the FMU of the wheelset
+    rolling on the contacts of ``systems/hunting.toml`` from 5 m/s, its table in
+    log|omega|, validated in the time domain against the full finite-element wheelset
+    rolling on the same contacts with its spin held (every excited mode below half the
+    band at three speeds, overdamped creep modes included: measured within 3e-6 of
+    frequency and decay rate); the FMU, its model file and its report written."""
+    from terminal import redirected
+
+    target = tmp_path / "ru1sh_free_rolling.fmu"
+    done = redirected(["build_fmu.py", "--supports", "free", "--contact", "rolling",
+                       "-o", str(target)], ROOT, timeout=900)
+    out = done.stdout
+    assert done.returncode == 0, out + done.stderr
+    assert "validation passed: every target met" in out
+    assert "in log|omega| over -700 <= omega <= -10.4493 rad/s" in out
+    assert "model identifier WheelsetRu1shFreeRolling" in out
+    assert "forward travel from 5 m/s" in out
+    assert target.exists() and (tmp_path / "ru1sh_free_rolling_fmu_model.npz").exists()
+    rows = [line for line in out.splitlines() if line.startswith("| -")]
+    assert len(rows) >= 15 and all(row.rstrip().endswith("| pass |") for row in rows)
+    assert any("| 0.0000 |" in row for row in rows)  # an overdamped creep mode checked
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--supports", "free", "--contact", "rolling", "--system", "systems/closed_loop.toml"],
+     "needs the rolling contact"),
+    (["--supports", "free", "--contact", "rolling", "--min-speed", "0"],
+     "--min-speed: expected a positive travel speed"),
+    (["--supports", "free", "--contact", "rolling", "--min-speed", "400"],
+     "min speed 400.0 m/s: expected above 0 and below the top speed"),
+    (["--supports", "free", "--contact", "rolling", "--backend", "pythonfmu"],
+     "only the native backend")])
+def test_build_fmu_rolling_refusals(argv, message, tmp_path):
+    """What ``--contact rolling`` cannot build is refused with exit status 2 and no
+    FMU: a system file of the spring contact, a minimum speed that is not positive or
+    not below the top speed, the pythonfmu backend."""
+    from terminal import redirected
+
+    done = redirected(["build_fmu.py", *argv, "-o", str(tmp_path / "x.fmu")], ROOT)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert message in done.stderr, done.stderr
     assert not (tmp_path / "x.fmu").exists()

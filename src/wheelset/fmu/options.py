@@ -122,8 +122,12 @@ def speed_limit(reduced: ReducedModel, options: FmuOptions = FmuOptions()) -> fl
 def euler_limit(reduced: ReducedModel, options: FmuOptions = FmuOptions(),
                 speeds: int = 401) -> statespace.EulerLimit:
     """Forward Euler's step limit of the FMU's Model Exchange over its admitted speeds,
-    ``speeds`` of them evenly over ``[-speed_limit, speed_limit]``
+    ``speeds`` of them evenly over ``[-speed_limit, speed_limit]`` (a model with terms
+    in ``1/omega``: over its speed range, evenly in ``log|omega|``)
     (:func:`wheelset.reduction.statespace.euler_step_limit_over_speeds`)."""
+    if reduced.has_inverse_terms:
+        return statespace.euler_step_limit_over_speeds(reduced,
+                                                       table_shape(reduced, 1.0).grid(speeds))
     limit = speed_limit(reduced, options)
     return statespace.euler_step_limit_over_speeds(reduced,
                                                    np.linspace(-limit, limit, speeds))

@@ -85,7 +85,9 @@ class PoleMatch:
     kind: str  #: FE mode kind
     excitation: float  #: predicted relative amplitude (:func:`predicted_amplitudes`)
     amplitude: float  #: identified relative amplitude (nan: no pole)
-    frequency_error: float  #: ``|beta_id - beta_fe| / beta_fe`` (inf: no pole)
+    #: ``|beta_id - beta_fe| / beta_fe``, ``/ |lambda_fe|`` for a real ``lambda_fe``
+    #: (inf: no pole)
+    frequency_error: float
     decay_error: float  #: ``|alpha_id - alpha_fe| / |alpha_fe|`` (inf: no pole)
     checked: bool  #: excited, so held to the targets
     passed: bool
@@ -137,7 +139,13 @@ class ValidationReport:
 
 def validation_speeds(reduced: ReducedModel) -> tuple[float, ...]:
     """0, ``speed_max/2``, ``speed_max``, and midway between the stability threshold and
-    ``speed_max`` when the threshold lies below ``speed_max`` [rad/s]."""
+    ``speed_max`` when the threshold lies below ``speed_max`` [rad/s]; for a model with
+    terms in ``1/omega`` (one-signed range) the three speeds that divide its range in
+    four, evenly in ``log|omega|``."""
+    if reduced.has_inverse_terms:
+        low, high = reduced.speed_range
+        sizes = np.geomspace(abs(high), abs(low), 5)[1:4]
+        return tuple(float(math.copysign(v, low)) for v in sizes)
     top = reduced.speed_max
     speeds = [0.0, top / 2, top]
     threshold = reduced.stability_threshold
@@ -147,9 +155,13 @@ def validation_speeds(reduced: ReducedModel) -> tuple[float, ...]:
 
 
 def fe_eigenvalues(model: Model, speed: float, band: float, matrices=None,
-                   options: EigenOptions = EigenOptions()) -> tuple[np.ndarray, tuple]:
+                   options: EigenOptions = EigenOptions(),
+                   full_system=None) -> tuple[np.ndarray, tuple]:
     """The full FE model's elastic eigenvalues below ``band/2`` [Hz] at ``speed``, one of
-    each conjugate pair, with their kinds."""
+    each conjugate pair, with their kinds (``full_system``: instead of ``matrices``, a
+    callable giving them, ``full_system(speed, band)``)."""
+    if full_system is not None:
+        return full_system(speed, band)
     matrices = assemble(model) if matrices is None else matrices
     system = system_at(matrices, speed, damping_spec(model))
     count = 8
@@ -232,7 +244,7 @@ def predicted_amplitudes(reduced: ReducedModel, speed: float, fe: np.ndarray,
     """
     lam, V = np.linalg.eig(reduced.A(speed))
     z = np.linalg.solve(V, free_response_start(reduced, speed, options))
-    contribution = (reduced.C @ V) * z[None, :]
+    contribution = (reduced.C_at(speed) @ V) * z[None, :]
     rms = np.where(output_rms > 0, output_rms, 1.0)
     scaled = np.max(np.abs(contribution) / rms[:, None], axis=0)
     relative = scaled / scaled.max()
@@ -278,7 +290,9 @@ def match_poles(fe: np.ndarray, kinds, fit: IdentifiedPoles, excitation: np.ndar
             continue
         pole = fit.poles[upper[j]]
         amplitude = float(fit.relative_amplitude[upper[j]])
-        df = abs(pole.imag - lam.imag) / abs(lam.imag)
+        # an overdamped FE mode (real: a creep-damped motion of a rolling wheelset) has
+        # no frequency to be relative to: the identified pole's against its size
+        df = abs(pole.imag - lam.imag) / (abs(lam.imag) if lam.imag else abs(lam))
         da = abs(pole.real - lam.real) / abs(lam.real)
         ok = df <= options.frequency_target and da <= options.decay_target
         out.append(PoleMatch(fe=complex(lam), identified=complex(pole), kind=kind,
@@ -291,25 +305,30 @@ def match_poles(fe: np.ndarray, kinds, fit: IdentifiedPoles, excitation: np.ndar
 @limited_blas
 def validate(fmu_path: str, model: Model, reduced: ReducedModel,
              options: ValidationOptions = ValidationOptions(),
-             speeds: tuple[float, ...] | None = None, matrices=None) -> ValidationReport:
+             speeds: tuple[float, ...] | None = None, matrices=None,
+             full_system=None) -> ValidationReport:
     """Simulate, identify and compare at every validation speed (see the module doc).
 
     ``matrices``: the full model's assembled matrices, default ``model``'s with the
     reduced model's supports (a wheelset standing on its contact passes them with the
-    contact, :func:`wheelset.vehicle.embedded_contact.full_matrices`)."""
+    contact, :func:`wheelset.vehicle.embedded_contact.full_matrices`).  ``full_system``:
+    instead, a callable giving the full model's eigenvalues and kinds as
+    :func:`fe_eigenvalues` does, ``full_system(speed, band)`` (a wheelset rolling on
+    its contact, whose creep forces divide by the speed:
+    :meth:`wheelset.vehicle.system.monolithic.RollingInsideReference.modes_below`)."""
     band = float(reduced.metadata["fmax_hz"])
     nyquist = 0.5 / options.sample_interval
     if nyquist <= band:
         raise ValueError(f"sample_interval: Nyquist frequency {nyquist:g} Hz is not above "
                          f"the reduction band {band:g} Hz")
-    if matrices is None:
+    if matrices is None and full_system is None:
         matrices = assemble(model, supports=reduced.metadata.get("supports", "ground"))
     results = []
     for speed in validation_speeds(reduced) if speeds is None else speeds:
         time, outputs = simulate(fmu_path, reduced, speed, options)
         first = int(round((options.pulse_duration + options.settle) / options.sample_interval))
         fit = era(outputs[first:], options.sample_interval, options.era)
-        fe, kinds = fe_eigenvalues(model, speed, band, matrices, options.eigen)
+        fe, kinds = fe_eigenvalues(model, speed, band, matrices, options.eigen, full_system)
         rms = np.sqrt(np.mean(outputs[first:] ** 2, axis=0))
         excitation = predicted_amplitudes(reduced, speed, fe, rms, options)
         results.append(SpeedValidation(speed=float(speed),

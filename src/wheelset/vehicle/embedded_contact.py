@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 
 import numpy as np
 import scipy.sparse as sp
@@ -194,29 +195,46 @@ def with_contact(reduced: ReducedModel, laws: dict) -> ReducedModel:
     return dataclasses.replace(model, A0=A0, A1=A1)
 
 
-def laws_from_system(path, model: Model) -> dict:
-    """The contact laws of the system file ``path`` (its ``[contact]`` tables), for the
-    wheels of ``model``.
+#: What each contact model inside the FMU is, for the refusal of another.
+_INSIDE = {"spring": "the contact inside the FMU is the linear spring and damper",
+           "rolling": "--contact rolling needs the rolling contact"}
+
+
+def contact_description(path, model: Model, contact_model: str):
+    """The system description ``path`` of the contact model ``contact_model``
+    (``"spring"`` or ``"rolling"``) for the wheels of ``model`` (the rolling contact's
+    geometry is its model file's: the same file).
 
     Raises
     ------
     SystemDescriptionError
-        For an invalid system file, one with the rolling contact, or one whose wheels are
-        not ``model``'s.
+        For an invalid system file, one of the other contact model, or one whose wheels
+        (or, rolling, whose model file) are not ``model``'s.
     """
     from .system.description import SystemDescriptionError, load_description
 
     desc = load_description(path)
-    if desc.contact_model != "spring":
+    if desc.contact_model != contact_model:
         raise SystemDescriptionError(
-            f"{path}: contact_model {desc.contact_model!r}: the contact inside the FMU is "
-            "the linear spring and damper (contact_model 'spring')")
+            f"{path}: contact_model {desc.contact_model!r}: {_INSIDE[contact_model]} "
+            f"(contact_model {contact_model!r})")
     wheels = [d.name for d in model.disks if d.is_wheel]
     if sorted(desc.contacts) != sorted(wheels):
         raise SystemDescriptionError(
             f"{path}: [contact]: its wheels {', '.join(desc.contacts)} are not those of "
             f"{model.source} ({', '.join(wheels)})")
-    return contact_laws(desc.contacts)
+    if contact_model == "rolling" and (os.path.realpath(desc.model.source)
+                                       != os.path.realpath(model.source)):
+        raise SystemDescriptionError(
+            f"{path}: its wheelset {desc.model.source} is not {model.source}: the rolling "
+            "contact's geometry comes from the system's model file")
+    return desc
+
+
+def laws_from_system(path, model: Model) -> dict:
+    """The contact laws of the system file ``path`` (its ``[contact]`` tables), for the
+    wheels of ``model`` (:func:`contact_description`)."""
+    return contact_laws(contact_description(path, model, "spring").contacts)
 
 
 def summary(laws: dict) -> str:
@@ -343,3 +361,46 @@ def with_rolling_contact(reduced: ReducedModel, contacts: dict,
         A_inverse=A_inverse, C_inverse=C_inverse)
     A0, A1 = speed_affine(*model.second_order())
     return dataclasses.replace(model, A0=A0, A1=A1)
+
+
+#: Default lowest travel speed of a wheelset FMU with its rolling contact inside [m/s].
+MIN_TRAVEL_SPEED = 5.0
+
+
+def rolling_fmu_model(reduced: ReducedModel, desc, min_speed: float) -> ReducedModel:
+    """The reduced free wheelset rolling on the contacts of the rolling-contact
+    description ``desc`` (:func:`with_rolling_contact`), from the travel speed
+    ``min_speed`` [m/s] to the model's top speed, starting at the description's speed.
+
+    Raises
+    ------
+    ValueError
+        For a minimum speed at or above the top speed, or a description whose speed lies
+        outside the range.
+    """
+    r0 = max(p.rolling_radius for p in desc.contacts.values())
+    high = -float(min_speed) / r0
+    if not -reduced.speed_max < high < 0.0:
+        raise ValueError(f"min speed {min_speed!r} m/s: expected above 0 and below the "
+                         f"top speed {reduced.speed_max * r0:g} m/s (speed_max "
+                         f"{reduced.speed_max:g} rad/s, r0 = {r0:g} m)")
+    model = with_rolling_contact(reduced, desc.contacts, (-reduced.speed_max, high))
+    if not -reduced.speed_max <= desc.omega <= high:
+        raise ValueError(f"{desc.source}: omega = {desc.omega:g} rad/s lies outside the "
+                         f"FMU's speed range [{-reduced.speed_max:g}, {high:g}] rad/s")
+    return dataclasses.replace(model, metadata={**model.metadata,
+                                                "omega_start": float(desc.omega)})
+
+
+def rolling_summary(contacts: dict) -> str:
+    """One line: the rolling contacts' main parameters (both wheels when they agree)."""
+    values = {(p.conicity, p.longitudinal_creep, p.lateral_creep, p.normal_stiffness)
+              for p in contacts.values()}
+    parts = []
+    for wheel, p in contacts.items():
+        parts.append(f"{'both wheels' if len(values) == 1 else wheel}: conicity "
+                     f"{p.conicity:g}, f11 {p.longitudinal_creep:.3g} N, f22 "
+                     f"{p.lateral_creep:.3g} N, k_N {p.normal_stiffness:.3g} N/m")
+        if len(values) == 1:
+            break
+    return "; ".join(parts)

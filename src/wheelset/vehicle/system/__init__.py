@@ -13,7 +13,8 @@ from .description import (CONTACT_MODELS, INTEGER_KEYS, RAIL_CONNECTORS, WHEELSE
                           parameter_bindings, parse_description, rail_element,
                           recorded_outputs, rolling_geometry, suspension_element,
                           wheel_element, cut_problem)
-from .monolithic import hunting_reference, monolithic_history
+from .monolithic import (RollingInsideReference, hunting_reference, monolithic_history,
+                         rolling_inside_reference)
 from .run import (LATERAL, NANOSECONDS, YAW, History, extracted, libcosim_execution,
                   run_fmpy, run_libcosim, wheelset_motion, write_csv)
 from .ssp import (BACKENDS, COMPONENT_BACKENDS, NS, SSD, build_component_fmu, build_ssp,
@@ -27,6 +28,7 @@ __all__ = ["BACKENDS", "COMPONENT_BACKENDS", "CONTACT_MODELS", "History", "INTEG
            "connections", "contact_element", "cut_problem", "elements", "extracted",
            "fmu_folder", "hunting_reference", "libcosim_execution", "load_description",
            "monolithic_history", "parameter_bindings", "parse_description", "rail_element",
-           "recorded_outputs", "reduced_model_of", "rolling_geometry", "run_fmpy",
+           "recorded_outputs", "reduced_model_of", "rolling_geometry",
+           "rolling_inside_reference", "RollingInsideReference", "run_fmpy",
            "run_libcosim", "ssd_xml", "suspension_element", "wheel_element",
            "wheelset_motion", "write_csv"]

@@ -39,8 +39,8 @@ def monolithic_history(desc: SystemDescription, times: np.ndarray) -> History:
     return History(np.asarray(times, float), tuple(out_names), np.column_stack(columns))
 
 
-def hunting_reference(desc: SystemDescription,
-                      compressed_axle: bool = True) -> hunting.HuntingSystem:
+def hunting_reference(desc: SystemDescription, compressed_axle: bool = True,
+                      suspended: bool = True) -> hunting.HuntingSystem:
     """The monolithic hunting model (:mod:`wheelset.vehicle.hunting`, the full
     finite-element wheelset) of a rolling-contact description: the contact on the cone
     with the description's parameters as it computed them (both wheels share them) and
@@ -49,7 +49,8 @@ def hunting_reference(desc: SystemDescription,
     ``compressed_axle=False`` leaves out the geometric stiffness of the axle between the
     wheels, which the normal loads' lateral parts compress: the model as the
     co-simulation has it (the wheelset FMU is linear about the unloaded axle; the
-    rolling contacts carry every other term).
+    rolling contacts carry every other term).  ``suspended=False`` leaves out the
+    primary suspension (the wheelset alone on its contacts).
 
     Raises
     ------
@@ -77,10 +78,81 @@ def hunting_reference(desc: SystemDescription,
         spin_moment_creep=c["spin_moment_creep"],
         yaw_gravitational_stiffness=c["yaw_gravitational_stiffness"]), hunting.Suspension(
         s["stiffness_x"], s["stiffness_y"], s["stiffness_z"], s["damping_x"], s["damping_y"],
-        s["damping_z"]))
+        s["damping_z"]) if suspended else hunting.Suspension(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
     if compressed_axle:
         return system
     load = 0.5 * system.contact.axle_load
     axle = hunting._axle_under_axial_force(system.matrices, system.geometry.wheel_nodes,
                                            -load * math.tan(system.contact.angle))
     return dataclasses.replace(system, K_fixed=(system.K_fixed - axle).tocsr())
+
+
+@dataclasses.dataclass(frozen=True)
+class RollingInsideReference:
+    """The full finite-element wheelset rolling on a description's contacts with no
+    suspension, its spin held: the monolithic model of a wheelset FMU with its rolling
+    contact inside (:func:`wheelset.vehicle.embedded_contact.with_rolling_contact`).
+    Build with :func:`rolling_inside_reference`."""
+
+    system: hunting.HuntingSystem  #: no suspension, the axle not compressed
+    basis: np.ndarray  #: ``T``, the motions M-orthogonal to the rigid spin (n_dof, n_dof - 1)
+
+    def second_order(self, omega: float):
+        """``M q'' + C q' + K q = 0`` in the coordinates of :attr:`basis` at the spin
+        speed ``omega`` [rad/s] (forward travel, ``omega < 0``), as a
+        :class:`~wheelset.fe.assembly.SecondOrderSystem` with the five rigid motions
+        other than the spin."""
+        import scipy.sparse as sp
+
+        from ...fe.assembly import SecondOrderSystem, rigid_motions
+
+        T = self.basis
+        lin = hunting.linear_model(self.system, -omega * self.system.geometry.rolling_radius)
+        M, C, K = (T.T @ (X @ T) for X in (lin.M, lin.C, lin.K))
+        M = 0.5 * (M + M.T)
+        rigid = rigid_motions(self.system.matrices.mesh.nodes)[:, [0, 2, 3, 4, 5]]
+        in_basis = np.linalg.solve(M, T.T @ (self.system.matrices.M @ rigid))
+        return SecondOrderSystem(M=sp.csr_matrix(M), C=sp.csr_matrix(C), K=sp.csr_matrix(K),
+                                 speed=float(omega), frame="inertial",
+                                 rigid_motions=in_basis)
+
+    def modes_below(self, omega: float, band: float) -> tuple[np.ndarray, tuple]:
+        """The eigenvalues below ``band/2`` [Hz] at ``omega`` [rad/s], one of each
+        conjugate pair, sorted by ``|lambda|``, and their kinds
+        (:func:`wheelset.fe.eigen.classify` of the shapes on the mesh); the free
+        longitudinal translation's zero (``|lambda| <= 1`` 1/s) left out.  For
+        :func:`wheelset.fmu.validation.validate`'s ``full_system``."""
+        from ...fe.eigen import classify
+
+        lam, V = np.linalg.eig(self.state_matrix(omega))
+        keep = (lam.imag >= 0) & (np.abs(lam) > 1.0) & (np.abs(lam) < np.pi * band)
+        order = np.flatnonzero(keep)[np.argsort(np.abs(lam[keep]), kind="stable")]
+        k = self.basis.shape[1]
+        shapes = self.basis @ V[:k, order]
+        nodal = hunting.linear_model(self.system, -omega * self.system.geometry.rolling_radius)
+        kinds, _ = classify(lam[order], shapes, nodal)
+        return lam[order], tuple(kinds)
+
+    def state_matrix(self, omega: float) -> np.ndarray:
+        """``[[0, I], [-M^-1 K, -M^-1 C]]`` of :meth:`second_order` [1/s]."""
+        s = self.second_order(omega)
+        M, C, K = (X.toarray() for X in (s.M, s.C, s.K))
+        k = M.shape[0]
+        return np.block([[np.zeros((k, k)), np.eye(k)],
+                         [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+
+
+def rolling_inside_reference(desc: SystemDescription) -> RollingInsideReference:
+    """The monolithic model of the wheelset rolling on the contacts of the
+    rolling-contact description ``desc`` with the contact inside: its hunting reference
+    (:func:`hunting_reference`) with no suspension (the FMU's journals are force
+    inputs), the axle not compressed (the FMU is linear about the unloaded axle) and the
+    spin held (the FMU's spin is its input ``omega``; its reduced basis spans no spin)."""
+    import scipy.linalg as sla
+
+    from ...fe.assembly import rigid_motions
+
+    built = hunting_reference(desc, compressed_axle=False, suspended=False)
+    spin = rigid_motions(built.matrices.mesh.nodes)[:, [1]]
+    return RollingInsideReference(system=built,
+                                  basis=sla.null_space((built.matrices.M @ spin).T))
