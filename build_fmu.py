@@ -162,7 +162,8 @@ def build_and_validate(args, stage: Stages) -> int:
         print(f"contact inside: {embedded_contact.summary(laws)} (from {args.system})")
     elif args.contact == "rolling":
         desc = contact_description(args.system, model, "rolling")
-        reduced = embedded_contact.rolling_fmu_model(reduced, desc, args.min_speed)
+        reduced = embedded_contact.rolling_fmu_model(reduced, desc.contacts, args.min_speed,
+                                                     desc.omega)
         low, high = reduced.speed_range
         print(f"rolling contact inside: {embedded_contact.rolling_summary(desc.contacts)} "
               f"(from {args.system}); forward travel from {args.min_speed:g} m/s, "

@@ -1299,6 +1299,58 @@ for _factor, _where in ((0.8, "below"), (1.2, "above")):
         return _eigenvalue(r.modes[factor, "same"])
 
 
+@group("rolling-inside", 15)
+def _rolling_inside(sources: Sources) -> SimpleNamespace:
+    """The wheelset FMU rolling on its contacts (docs/hunting.md, "The rolling contact
+    inside the wheelset model"): its speed table at the default step over the default
+    range, as a series in omega at the runtime's highest degree and in log|omega| at the
+    lowest degree meeting the tolerance (tests/test_rolling_inside.py)."""
+    from wheelset.fmu import default_step, reduce_for_fmu
+    from wheelset.fmu.options import table_shape
+    from wheelset.reduction import ReductionOptions, stepping
+    from wheelset.vehicle import embedded_contact, system
+
+    desc = system.load_description(sources.hunting_system)
+    free = reduce_for_fmu(desc.model, ReductionOptions(supports="free"))
+    model = embedded_contact.rolling_fmu_model(free, desc.contacts,
+                                               embedded_contact.MIN_TRAVEL_SPEED)
+    h = default_step(model)
+    shape = table_shape(model, h)
+    low, high = model.speed_range
+    args = (model.A0, model.A1, model.B, h, high)
+    linear = stepping.SpeedTable.fit(*args, stepping.TABLE_MAX_DEGREE, speed_min=low,
+                                     inverse=model.A_inverse)
+    logarithmic, error = stepping.fit_table(*args, speed_min=low, inverse=model.A_inverse)
+    return SimpleNamespace(h=h, range=(low, high), shape=shape,
+                           linear=(linear.degree, linear.error(model.A0, model.A1, model.B,
+                                                               inverse=model.A_inverse)),
+                           logarithmic=(logarithmic.degree, error))
+
+
+@figure("rolling-table-omega", "rolling-inside",
+        Relative("a truncation far above round-off, well conditioned", 0.05))
+def _(r):
+    return f"degree {r.linear[0]}: worst relative step error {e(r.linear[1])}"
+
+
+@figure("rolling-table-log-degree", "rolling-inside",
+        Within("the lowest degree (in steps of 2) below the tolerance: a step of 2 where "
+               "the error, at round-off, crosses it", (2.0,)))
+def _(r):
+    return f"degree {r.logarithmic[0]}"
+
+
+@figure("rolling-table-log-error", "rolling-inside",
+        Magnitude(ROUND_OFF, factor=10.0, target=1e-12))
+def _(r):
+    return e(r.logarithmic[1])
+
+
+@figure("rolling-table-step", "rolling-inside", EXACT)
+def _(r):
+    return f"h = {r.h:g} s over {r.range[0]:g} <= omega <= {r.range[1]:g} rad/s"
+
+
 def _convergence(sources: Sources, conicity: float, bands) -> SimpleNamespace:
     from hunting_convergence import MESHES, band_convergence, mesh_convergence
 

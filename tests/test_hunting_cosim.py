@@ -64,16 +64,17 @@ def package(tmp_path_factory, native_free_fmu):  # noqa: F811
                                   components="pythonfmu"), out
 
 
-def run_package(package, speeds: dict, stop_time: float) -> dict:
+def run_package(package, speeds: dict, stop_time: float, **job_entries) -> dict:
     """``{key: (speed, History)}``: the package run over ``stop_time`` [s] at each travel
-    speed of ``speeds`` (key -> m/s), each in its own process, side by side."""
+    speed of ``speeds`` (key -> m/s), each in its own process, side by side
+    (``job_entries``: more of the runner's overrides, ``step``, ``cut``)."""
     desc, ssp, out = package
     r0 = desc.contacts["left_wheel"].rolling_radius
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     started = {}
     for factor, speed in speeds.items():
         job = dict(scenario="libcosim", description=str(DESCRIPTION), ssp=str(ssp),
-                   omega=-speed / r0, stop_time=stop_time)
+                   omega=-speed / r0, stop_time=stop_time, **job_entries)
         tag = f"{factor}_{stop_time:g}"
         job_file, result = out / f"job_{tag}.json", out / f"result_{tag}.npz"
         job_file.write_text(json.dumps(job))
@@ -127,23 +128,30 @@ def lateral_signals(desc, history: system.History) -> np.ndarray:
     return np.column_stack([y, yaw * g.parameters["semi_distance"]])
 
 
+def identified_hunting(desc, history: system.History, speed: float, decimation: int):
+    """``(samples, free, identified, monolithic, without the compressed axle)``: the
+    lateral signals, the free response's sample indices (from FREE_FROM, one in
+    ``decimation`` steps), the dominant pole ERA finds there, and the monolithic
+    hunting eigenvalues at ``speed`` [m/s]."""
+    samples = lateral_signals(desc, history)
+    free = np.flatnonzero(history.time >= FREE_FROM)[::decimation]
+    found = era(samples[free], decimation * desc.step, EraOptions(rows=40, columns=400))
+    upper = found.poles.imag > 0
+    dominant = found.poles[upper][np.argmax(found.relative_amplitude[upper])]
+    mono = hunting.lateral_eigenvalue(system.hunting_reference(desc), speed)
+    same = hunting.lateral_eigenvalue(system.hunting_reference(desc, False), speed)
+    print(f"V = {speed:.3f} m/s: identified {dominant:.4f}, monolithic {mono:.4f}, "
+          f"without the compressed axle {same:.4f} 1/s")
+    return samples, free, dominant, mono, same
+
+
 @pytest.mark.slow  # the hunting package built and co-simulated at two speeds: 110 s
 @pytest.mark.parametrize("factor", FACTORS, ids=["below", "above"])
 def test_cosimulated_hunting_rate_is_the_monolithic_eigenvalue(runs, factor):
     desc, histories, _ = runs
     speed, history = histories[factor]
-    samples = lateral_signals(desc, history)
-    free = np.flatnonzero(history.time >= FREE_FROM)[::DECIMATION]
-    dt = DECIMATION * desc.step
-    found = era(samples[free], dt, EraOptions(rows=40, columns=400))
-    upper = found.poles.imag > 0
-    dominant = found.poles[upper][np.argmax(found.relative_amplitude[upper])]
-
-    lin = system.hunting_reference(desc)
-    mono = hunting.lateral_eigenvalue(lin, speed)
-    same_inputs = hunting.lateral_eigenvalue(system.hunting_reference(desc, False), speed)
-    print(f"V = {speed:.3f} m/s: identified {dominant:.4f}, monolithic {mono:.4f}, "
-          f"with the co-simulation's inputs {same_inputs:.4f} 1/s")
+    samples, free, dominant, mono, same_inputs = identified_hunting(desc, history, speed,
+                                                                    DECIMATION)
     assert np.sign(dominant.real) == np.sign(mono.real) == (1 if factor > 1 else -1)
     assert abs(dominant.real - mono.real) <= RATE_TOLERANCE * abs(mono.real)
     assert abs(dominant.real - same_inputs.real) <= COUPLING_TOLERANCE * abs(same_inputs.real)

@@ -146,8 +146,8 @@ def rolling_fmu(rolling, tmp_path_factory):
 def test_the_speed_table_is_in_log_speed_over_the_range(rolling_fmu):
     """The shipped table covers the one-signed range in log|omega| and meets 1e-12 over
     the build's 2001 speeds (a series in omega would need degrees far above the
-    runtime's 40: measured 2e-6 at degree 40 for this range at 2e-4 s), and the
-    compiled binary's steps meet twice that."""
+    runtime's 40: docs/hunting.md, "The speed table"), and the compiled binary's steps
+    meet twice that."""
     _, check = rolling_fmu
     assert check.table.logarithmic and (check.table.low, check.table.speed_max) == SPEED_RANGE
     assert check.worst_error <= check.tolerance and check.binary_error <= 2 * check.tolerance
@@ -200,10 +200,9 @@ def test_rolling_fmu_pulse_response(rolling_fmu, rolling, full, desc):
                 for j, name in enumerate(rolling.output_names))
     assert worst < 1e-9
     for wheel, p in desc.contacts.items():
-        z = np.column_stack([result[embedded_contact._wheel_port(n_, wheel)]
-                             for n_ in track.ROLLING_INPUTS])
+        z = np.column_stack([result[n_] for n_ in track.rolling_law_ports(wheel)])
         law = np.array([track.rolling_contact_force(p, omega, *row) for row in z])
-        for j, name in enumerate(embedded_contact.rolling_outputs(wheel)):
+        for j, name in enumerate(track.rolling_outputs(wheel)):
             assert np.abs(result[name] - law[:, j]).max() < 1e-12 * np.abs(law[:, j]).max()
     # the full model, spin held, the same held forces
     built, T = full.system, full.basis

@@ -381,16 +381,19 @@ def test_contact_inside_table_is_held_to_what_its_exact_step_is_known_to(inside)
 
 
 def test_cut_is_validated():
-    """A cut other than the two, or the suspension cut with the rolling contact, is
-    refused naming the entry."""
+    """A cut other than the two, or a negative extrapolation, is refused naming the
+    entry; the rolling contact cuts at the suspension too (its contact inside the
+    wheelset FMU: tests/test_hunting_suspension_cut.py)."""
     data = dict(name="x", model=str(ROOT / "models" / "ru1sh_wheelset.toml"), omega=-100.0,
                 step=1e-5, stop_time=0.1, cut="wheel")
     with pytest.raises(system.SystemDescriptionError, match="cut: expected one of "
                                                            "contact, suspension"):
         system.parse_description(data)
-    data.update(cut="suspension", contact_model="rolling")
-    with pytest.raises(system.SystemDescriptionError, match="cut: 'suspension'"):
-        system.parse_description(data)
+    import tomllib
+
+    hunting_data = tomllib.loads((ROOT / "systems" / "hunting.toml").read_text())
+    hunting_data.update(cut="suspension", model=str(ROOT / "models" / "ru1sh_wheelset.toml"))
+    assert system.rolling_inside(system.parse_description(hunting_data))
     data.update(cut="suspension", contact_model="spring", extrapolation=-1.0)
     with pytest.raises(system.SystemDescriptionError, match="extrapolation: expected a "
                                                            "non-negative number"):

@@ -120,13 +120,16 @@ def _package(desc: system.SystemDescription, target: Path, backend: str,
     if inside and backend != "native":
         raise system.SystemDescriptionError(
             f"{desc.source}: cut 'suspension': the wheelset FMU with its contact inside is "
-            f"built by the native backend only (its rail positions ramp over a step), not "
-            f"{backend}")
-    name = f"{desc.model.name}_free_contact" if inside else f"{desc.model.name}_free"
+            f"built by the native backend only (its rail positions ramp over a step, its "
+            f"creep forces divide by the speed), not {backend}")
+    variant = "_free_rolling" if system.rolling_inside(desc) else (
+        "_free_contact" if inside else "_free")
     stage(f"building the free wheelset FMU{' with its contact inside' if inside else ''} "
           f"({backend} backend) in {folder}")
-    fmu = system.build_wheelset_fmu(desc.model, folder / f"{name}.fmu", backend,
-                                    step=desc.step, contacts=desc.contacts if inside else None)
+    fmu = system.build_wheelset_fmu(desc.model, folder / f"{desc.model.name}{variant}.fmu",
+                                    backend, step=desc.step,
+                                    contacts=desc.contacts if inside else None,
+                                    omega=desc.omega)
     stage("building the contact and suspension FMUs and the package")
     return system.build_ssp(desc, target, fmu, folder, components=components)
 

@@ -263,24 +263,8 @@ def summary(laws: dict) -> str:
 # still re-derive A0, A1) and the second the model's ``A_inverse``; the loads are
 # outputs ``C(omega) x`` with ``C = L0 C_z`` and ``C_inverse = -L1 C_z / r0``.
 
-#: Outputs of the rolling loads on one wheel, in the order of ROLLING_OUTPUTS.
-def rolling_outputs(wheel: str) -> tuple[str, ...]:
-    """The rolling contact's load outputs of one wheel (``F_rail_{wheel}_x`` ...)."""
-    return tuple(f"{name[0]}_rail_{wheel}_{name[2:]}" if "_" in name else
-                 f"{name}_rail_{wheel}" for name in track.ROLLING_OUTPUTS)
-
-
-#: Units of :func:`rolling_outputs`.
-ROLLING_UNITS = ("N", "N", "N", "N.m", "N.m", "N.m")
-
-
-def _wheel_port(name: str, wheel: str) -> str:
-    """The free wheelset's port of a rolling-law input or output at ``wheel``
-    (``v_x`` -> ``v_{wheel}_x``, ``theta`` -> ``theta_{wheel}``, ``F_x`` ->
-    ``F_{wheel}_x``, ``T`` -> ``T_{wheel}``)."""
-    if name[:2] in ("v_", "d_", "F_", "M_"):
-        return f"{name[:2]}{wheel}_{name[2:]}"
-    return f"{name}_{wheel}"
+#: Units of :func:`~wheelset.vehicle.track.rolling_outputs`.
+ROLLING_UNITS = track.ROLLING_LOAD_UNITS
 
 
 def rolling_law_matrices(params) -> tuple[np.ndarray, np.ndarray]:
@@ -306,7 +290,7 @@ def with_rolling_contact(reduced: ReducedModel, contacts: dict,
     -> :class:`~wheelset.vehicle.track.RollingContactParameters`) over the spin speeds
     ``speed_range`` (``(lowest, highest)`` [rad/s], both negative: forward travel),
     with the wheels' loads from the contact appended as outputs
-    (:func:`rolling_outputs`).  Every input of the free wheelset stays: the journal
+    (:func:`~wheelset.vehicle.track.rolling_outputs`).  Every input of the free wheelset stays: the journal
     forces (the primary suspension's cut), and forces on a wheel besides the contact's.
 
     Raises
@@ -329,8 +313,9 @@ def with_rolling_contact(reduced: ReducedModel, contacts: dict,
     new_C, new_C_inverse, names = [], [], []
     for wheel, params in contacts.items():
         L0, L1 = rolling_law_matrices(params)
-        rows = [reduced.output_index(_wheel_port(n, wheel)) for n in track.ROLLING_INPUTS]
-        columns = [reduced.input_index(_wheel_port(n, wheel)) for n in track.ROLLING_OUTPUTS]
+        rows = [reduced.output_index(n) for n in track.rolling_law_ports(wheel)]
+        columns = [reduced.input_index(track.wheel_port(n, wheel))
+                   for n in track.ROLLING_OUTPUTS]
         Cz, Bf = C[rows], B[:, columns]
         if np.any(reduced.D[rows]) or np.any(Bf[:k]):
             raise ValueError(f"contact: the wheel {wheel}'s motion outputs have feedthrough "
@@ -344,7 +329,7 @@ def with_rolling_contact(reduced: ReducedModel, contacts: dict,
         A_inverse -= (Bf @ L1 @ Cz) / r0
         new_C.append(L0 @ Cz)
         new_C_inverse.append(-(L1 @ Cz) / r0)
-        names += rolling_outputs(wheel)
+        names += track.rolling_outputs(wheel)
     n_new = len(names)
     metadata = dict(reduced.metadata)
     metadata["model_name"] = f"{metadata.get('model_name', 'wheelset')}_rolling"
@@ -367,29 +352,33 @@ def with_rolling_contact(reduced: ReducedModel, contacts: dict,
 MIN_TRAVEL_SPEED = 5.0
 
 
-def rolling_fmu_model(reduced: ReducedModel, desc, min_speed: float) -> ReducedModel:
-    """The reduced free wheelset rolling on the contacts of the rolling-contact
-    description ``desc`` (:func:`with_rolling_contact`), from the travel speed
-    ``min_speed`` [m/s] to the model's top speed, starting at the description's speed.
+def rolling_fmu_model(reduced: ReducedModel, contacts: dict, min_speed: float,
+                      omega: float | None = None) -> ReducedModel:
+    """The reduced free wheelset rolling on ``contacts`` (wheel ->
+    :class:`~wheelset.vehicle.track.RollingContactParameters`, :func:`with_rolling_contact`)
+    from the travel speed ``min_speed`` [m/s] to the model's top speed, starting at
+    ``omega`` [rad/s] (default: the range's middle).
 
     Raises
     ------
     ValueError
-        For a minimum speed at or above the top speed, or a description whose speed lies
-        outside the range.
+        For a minimum speed at or above the top speed, or an ``omega`` outside the range.
     """
-    r0 = max(p.rolling_radius for p in desc.contacts.values())
+    r0 = max(p.rolling_radius for p in contacts.values())
     high = -float(min_speed) / r0
     if not -reduced.speed_max < high < 0.0:
         raise ValueError(f"min speed {min_speed!r} m/s: expected above 0 and below the "
                          f"top speed {reduced.speed_max * r0:g} m/s (speed_max "
                          f"{reduced.speed_max:g} rad/s, r0 = {r0:g} m)")
-    model = with_rolling_contact(reduced, desc.contacts, (-reduced.speed_max, high))
-    if not -reduced.speed_max <= desc.omega <= high:
-        raise ValueError(f"{desc.source}: omega = {desc.omega:g} rad/s lies outside the "
-                         f"FMU's speed range [{-reduced.speed_max:g}, {high:g}] rad/s")
+    model = with_rolling_contact(reduced, contacts, (-reduced.speed_max, high))
+    if omega is None:
+        return model
+    if not -reduced.speed_max <= omega <= high:
+        raise ValueError(f"omega = {omega:g} rad/s lies outside the FMU's speed range "
+                         f"[{-reduced.speed_max:g}, {high:g}] rad/s (forward travel from "
+                         f"{min_speed:g} m/s)")
     return dataclasses.replace(model, metadata={**model.metadata,
-                                                "omega_start": float(desc.omega)})
+                                                "omega_start": float(omega)})
 
 
 def rolling_summary(contacts: dict) -> str:

@@ -564,6 +564,30 @@ class RollingContactParameters:
 #: outputs (loads on the wheel), in the order of :func:`rolling_contact_force`.
 ROLLING_INPUTS = ("v_x", "v_y", "d_y", "d_z", "theta", "psi", "psi_rate", "phi_rate")
 ROLLING_OUTPUTS = ("F_x", "F_y", "F_z", "M_x", "M_z", "T")
+#: Units of ROLLING_OUTPUTS.
+ROLLING_LOAD_UNITS = ("N", "N", "N", "N.m", "N.m", "N.m")
+
+
+def wheel_port(name: str, wheel: str) -> str:
+    """The free wheelset's port of a rolling-law input or output at ``wheel``
+    (``v_x`` -> ``v_{wheel}_x``, ``theta`` -> ``theta_{wheel}``, ``F_x`` ->
+    ``F_{wheel}_x``, ``T`` -> ``T_{wheel}``)."""
+    if name[:2] in ("v_", "d_", "F_", "M_"):
+        return f"{name[:2]}{wheel}_{name[2:]}"
+    return f"{name}_{wheel}"
+
+
+def rolling_law_ports(wheel: str) -> tuple[str, ...]:
+    """The free wheelset's outputs the rolling-contact law reads at ``wheel``, in the
+    order of :data:`ROLLING_INPUTS`."""
+    return tuple(wheel_port(name, wheel) for name in ROLLING_INPUTS)
+
+
+def rolling_outputs(wheel: str) -> tuple[str, ...]:
+    """The loads on ``wheel`` of its rolling contact inside the wheelset FMU
+    (``F_rail_{wheel}_x`` ..., in the order of ``ROLLING_OUTPUTS``)."""
+    return tuple(f"{name[0]}_rail_{wheel}_{name[2:]}" if "_" in name else
+                 f"{name}_rail_{wheel}" for name in ROLLING_OUTPUTS)
 
 
 def rolling_contact_force(p, omega: float, v_x: float, v_y: float, d_y: float, d_z: float,

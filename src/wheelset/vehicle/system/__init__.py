@@ -12,7 +12,7 @@ from .description import (CONTACT_MODELS, INTEGER_KEYS, RAIL_CONNECTORS, WHEELSE
                           connections, contact_element, elements, load_description,
                           parameter_bindings, parse_description, rail_element,
                           recorded_outputs, rolling_geometry, suspension_element,
-                          wheel_element, cut_problem)
+                          wheel_element, wheel_elements, cut_problem, rolling_inside)
 from .monolithic import (RollingInsideReference, hunting_reference, monolithic_history,
                          rolling_inside_reference)
 from .run import (LATERAL, NANOSECONDS, YAW, History, extracted, libcosim_execution,
@@ -29,6 +29,7 @@ __all__ = ["BACKENDS", "COMPONENT_BACKENDS", "CONTACT_MODELS", "History", "INTEG
            "fmu_folder", "hunting_reference", "libcosim_execution", "load_description",
            "monolithic_history", "parameter_bindings", "parse_description", "rail_element",
            "recorded_outputs", "reduced_model_of", "rolling_geometry",
-           "rolling_inside_reference", "RollingInsideReference", "run_fmpy",
-           "run_libcosim", "ssd_xml", "suspension_element", "wheel_element",
+           "rolling_inside", "rolling_inside_reference", "RollingInsideReference",
+           "run_fmpy",
+           "run_libcosim", "ssd_xml", "suspension_element", "wheel_element", "wheel_elements",
            "wheelset_motion", "write_csv"]

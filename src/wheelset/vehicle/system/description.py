@@ -26,8 +26,11 @@ Causality (who computes what):
 - ``suspension_{bearing}``: in ``d_, v_`` of its journal; out ``F_{x,y,z}``, the force
   **on the axle from the axle box**.
 
-With ``cut = "suspension"`` (spring contacts only) the contacts are inside the wheelset
-FMU (``build_fmu.py --supports free --contact linear``,
+With ``cut = "suspension"`` the contacts are inside the wheelset FMU.  Rolling contacts
+(``build_fmu.py --supports free --contact rolling``): the wheelset rolls on them on a
+perfect track and gives their loads ``F_rail_{wheel}_{x,y,z}``, ``M_rail_{wheel}_{x,z}``,
+``T_rail_{wheel}``; there is no element under a wheel.  Spring contacts
+(``build_fmu.py --supports free --contact linear``,
 :mod:`wheelset.vehicle.embedded_contact`), which takes each wheel's rail
 ``r_{wheel}_{y,z}``, ``r_rate_{wheel}_{y,z}`` and gives the contact forces
 ``F_rail_{wheel}_{y,z}``; the rail comes from ``rail_{wheel}``, the contact component
@@ -160,7 +163,8 @@ def coupling_parameters(desc: SystemDescription) -> tuple[dict, dict]:
     steps = desc.extrapolation
     if steps is None:
         steps = SUSPENSION_CUT_EXTRAPOLATION if inside else 0.0
-    contacts = {w: dataclasses.replace(p, rate_chord=desc.step) if inside else p
+    contacts = {w: dataclasses.replace(p, rate_chord=desc.step)
+                if inside and desc.contact_model == "spring" else p
                 for w, p in desc.contacts.items()}
     suspensions = {b: dataclasses.replace(p, extrapolation=float(steps))
                    for b, p in desc.suspensions.items()}
@@ -171,10 +175,14 @@ def cut_problem(cut, contact_model: str) -> str | None:
     """What is wrong with cutting a loop of ``contact_model`` at ``cut``, or None."""
     if cut not in coupled.CUTS:
         return f"expected one of {', '.join(coupled.CUTS)}, found {cut!r}"
-    if cut == "suspension" and contact_model != "spring":
-        return ("'suspension' puts the contact inside the wheelset FMU, which has the "
-                f"spring contact only; contact_model is {contact_model!r}")
     return None
+
+
+def rolling_inside(desc: SystemDescription) -> bool:
+    """True for a rolling-contact system cut at the suspension: the wheelset FMU rolls
+    on its contacts inside (:func:`wheelset.vehicle.embedded_contact.rolling_fmu_model`),
+    the track is perfect, and nothing but the suspensions is coupled."""
+    return desc.contact_model == "rolling" and desc.cut == "suspension"
 
 
 def load_description(path: str | Path) -> SystemDescription:
@@ -411,10 +419,16 @@ def wheel_element(desc: SystemDescription, wheel: str) -> str:
     return rail_element(wheel) if desc.cut == "suspension" else contact_element(wheel)
 
 
+def wheel_elements(desc: SystemDescription) -> dict[str, str]:
+    """Wheel -> the element under it (:func:`wheel_element`); none for the rolling
+    contact inside the wheelset FMU (:func:`rolling_inside`: a perfect track)."""
+    return {} if rolling_inside(desc) else {w: wheel_element(desc, w) for w in desc.contacts}
+
+
 def elements(desc: SystemDescription) -> list[str]:
-    """The system's elements: the wheelset, the element under each wheel
-    (:func:`wheel_element`), a suspension per journal."""
-    return ([WHEELSET] + [wheel_element(desc, w) for w in desc.contacts]
+    """The system's elements: the wheelset, the elements under the wheels
+    (:func:`wheel_elements`), a suspension per journal."""
+    return ([WHEELSET] + list(wheel_elements(desc).values())
             + [suspension_element(b) for b in desc.suspensions])
 
 
@@ -422,7 +436,7 @@ def connections(desc: SystemDescription) -> list[tuple[str, str, str, str]]:
     """Every connection ``(start element, start connector, end element, end connector)``,
     output to input."""
     out = []
-    if desc.contact_model == "rolling":
+    if desc.contact_model == "rolling" and not rolling_inside(desc):
         for wheel in desc.contacts:
             c = contact_element(wheel)
             out += [(WHEELSET, f"{kind}_{wheel}_{axis}", c, f"{kind}_{axis}")
@@ -432,7 +446,8 @@ def connections(desc: SystemDescription) -> list[tuple[str, str, str, str]]:
             out += [(c, f"F_{axis}", WHEELSET, f"F_{wheel}_{axis}") for axis in TRACK_AXES]
             out += [(c, f"M_{axis}", WHEELSET, f"M_{wheel}_{axis}") for axis in "xz"]
             out += [(c, "T", WHEELSET, f"T_{wheel}")]
-    for wheel in desc.contacts if desc.cut == "suspension" else ():
+    for wheel in desc.contacts if desc.cut == "suspension" and desc.contact_model == "spring" \
+            else ():
         out += [(rail_element(wheel), rail, WHEELSET, port.format(wheel=wheel))
                 for rail, port in RAIL_CONNECTORS]
     for wheel in desc.contacts if desc.contact_model == "spring" and desc.cut == "contact" \
@@ -461,7 +476,7 @@ def parameter_bindings(desc: SystemDescription) -> dict[str, dict[str, float | i
     """Element -> {variable: value} set before initialization."""
     bindings = {WHEELSET: {"omega": desc.omega}}
     contacts, suspensions = coupling_parameters(desc)
-    for wheel, params in contacts.items():
+    for wheel, params in contacts.items() if wheel_elements(desc) else ():
         values = {"omega": desc.omega, **dataclasses.asdict(params)}
         if desc.cut == "suspension":  # the contact component as the rail alone
             values.update({key: 0.0 for key in RAIL_ONLY_ZEROS})
@@ -484,4 +499,7 @@ def recorded_outputs(desc: SystemDescription) -> dict[str, list[str]]:
             out[WHEELSET] += [f"{kind}_{wheel}_{axis}" for kind in "dv" for axis in "yz"]
         else:
             out[contact_element(wheel)] += ["r_y", "r_z"]
+    if rolling_inside(desc):  # the contact inside: each wheel's motion and its loads
+        for wheel in desc.contacts:
+            out[WHEELSET] += [*track.rolling_law_ports(wheel), *track.rolling_outputs(wheel)]
     return out

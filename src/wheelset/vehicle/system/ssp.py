@@ -27,7 +27,7 @@ from ...fileio import atomic_path
 from ...fmu import BACKENDS as fmu_backends
 from .description import (CONTACT_MODELS, INTEGER_KEYS, WHEELSET, SystemDescription,
                           connections, elements, parameter_bindings, recorded_outputs,
-                          suspension_element, wheel_element)
+                          rolling_inside, suspension_element, wheel_elements)
 
 SSD = "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -44,7 +44,7 @@ def connector_units(desc: SystemDescription) -> dict[str, dict[str, str]]:
     ``omega``, each component's :attr:`~wheelset.vehicle.components.Component.units`."""
     from ...fe.assembly import build_mesh
     from ...fe.ports import build_ports
-    from .. import embedded_contact
+    from .. import embedded_contact, track
     from ..components import COMPONENTS
 
     ports = build_ports(desc.model, build_mesh(desc.model), "free")
@@ -53,12 +53,15 @@ def connector_units(desc: SystemDescription) -> dict[str, dict[str, str]]:
                 **dict(zip(ports.output_names, ports.output_units))}
     contact = COMPONENTS[CONTACT_MODELS[desc.contact_model][0]].units
     units = {WHEELSET: wheelset}
-    if desc.cut == "suspension":  # the contact inside: its rail inputs, force outputs
+    if rolling_inside(desc):  # the rolling contact inside: its loads
+        for wheel in desc.contacts:
+            wheelset.update(zip(track.rolling_outputs(wheel), track.ROLLING_LOAD_UNITS))
+    elif desc.cut == "suspension":  # the contact inside: its rail inputs, force outputs
         for wheel in desc.contacts:
             wheelset.update(zip(embedded_contact.rail_inputs(wheel),
                                 embedded_contact.RAIL_UNITS))
             wheelset.update({name: "N" for name in embedded_contact.force_outputs(wheel)})
-    units.update({wheel_element(desc, w): contact for w in desc.contacts})
+    units.update({element: contact for element in wheel_elements(desc).values()})
     units.update({suspension_element(b): COMPONENTS["suspension"].units
                   for b in desc.suspensions})
     return units
@@ -219,13 +222,15 @@ def build_ssp(desc: SystemDescription, target: str | Path, wheelset_fmu: str | P
     contact_kind = CONTACT_MODELS[desc.contact_model][0]
     fmus = {"contact": component_dir / component_fmu_name(contact_kind, components),
             "suspension": component_dir / component_fmu_name("suspension", components)}
+    if not wheel_elements(desc):  # the contact inside, on a perfect track
+        del fmus["contact"]
     for kind, path in fmus.items():
         build_component_fmu(contact_kind if kind == "contact" else kind, path, desc.step,
                             components, platforms)
     wheelset_fmu = Path(wheelset_fmu)
     sources = {WHEELSET: f"resources/{wheelset_fmu.name}"}
-    sources.update({wheel_element(desc, w): f"resources/{fmus['contact'].name}"
-                    for w in desc.contacts})
+    sources.update({element: f"resources/{fmus['contact'].name}"
+                    for element in wheel_elements(desc).values()})
     sources.update({suspension_element(b): f"resources/{fmus['suspension'].name}"
                     for b in desc.suspensions})
     with atomic_path(target) as tmp:
@@ -242,11 +247,15 @@ BACKENDS = fmu_backends
 
 def build_wheelset_fmu(model: Model, target: str | Path, backend: str = "native",
                        platforms: tuple[str, ...] | None = None,
-                       step: float | None = None, contacts: dict | None = None) -> Path:
+                       step: float | None = None, contacts: dict | None = None,
+                       omega: float | None = None) -> Path:
     """The free wheelset FMU of ``model`` (``--supports free``) at ``target``; with
     ``contacts`` (wheel -> :class:`~wheelset.vehicle.track.ContactParameters`), standing
     on them (``--contact linear``, :mod:`wheelset.vehicle.embedded_contact`; native
-    backend only).
+    backend only); with rolling ones (wheel ->
+    :class:`~wheelset.vehicle.track.RollingContactParameters`), rolling on them from
+    :data:`~wheelset.vehicle.embedded_contact.MIN_TRAVEL_SPEED` up, ``omega`` [rad/s]
+    its start (``--contact rolling``).
 
     Parameters
     ----------
@@ -270,9 +279,14 @@ def build_wheelset_fmu(model: Model, target: str | Path, backend: str = "native"
     reduced = reduce_for_fmu(model, ReductionOptions(supports="free"))
     if contacts:
         from .. import embedded_contact
+        from ..track import RollingContactParameters
 
-        reduced = embedded_contact.with_contact(reduced,
-                                                embedded_contact.contact_laws(contacts))
+        if all(isinstance(p, RollingContactParameters) for p in contacts.values()):
+            reduced = embedded_contact.rolling_fmu_model(
+                reduced, contacts, embedded_contact.MIN_TRAVEL_SPEED, omega)
+        else:
+            reduced = embedded_contact.with_contact(reduced,
+                                                    embedded_contact.contact_laws(contacts))
     options = FmuOptions()
     if step is not None:
         samples = options.samples_per_period * default_step(reduced) / step
