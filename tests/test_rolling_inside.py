@@ -351,3 +351,42 @@ def test_build_fmu_rolling_refusals(argv, message, tmp_path):
     assert done.returncode == 2, done.stdout + done.stderr
     assert message in done.stderr, done.stderr
     assert not (tmp_path / "x.fmu").exists()
+
+
+def test_a_table_at_another_step_is_held_to_the_exact_steps_accuracy(rolling_fmu, rolling,
+                                                                     tmp_path):
+    """At 1e-3 s no table meets 1e-12: the exact step itself is known only to about that
+    with the 1.5e9 N/m contact inside (:func:`wheelset.fmu.options.reference_accuracy`).
+    The runtime holds the table it fits to REFERENCE_MARGIN times that accuracy, as the
+    build does, and logs the tolerance; its steps over a run at a new speed each step
+    (a run-up: the table summed into the state) equal the exact steps to 1e-9 of each
+    output's peak (200 steps of a growing response)."""
+    from fmu_helpers import run_scenario
+
+    from wheelset.fmu.options import REFERENCE_MARGIN, reference_accuracy
+
+    h, steps = 1e-3, 200
+    accuracy = reference_accuracy(rolling, h)
+    assert REFERENCE_MARGIN * accuracy > 1e-12  # the case: the raised tolerance
+    t = np.arange(steps + 1) * h
+    speeds = np.linspace(-250.0, -300.0, steps + 1)
+    signal = {"time": t.tolist(), "omega": speeds.tolist(),
+              "F_left_wheel_y": (1e3 * np.sin(2 * np.pi * 7.0 * t)).tolist()}
+    r = run_scenario(dict(scenario="simulate", fmu=str(rolling_fmu[0]), stop_time=steps * h,
+                          output_interval=h, input=signal), tmp_path)
+    fitted = [m for m in r.get("log", []) if f"speed table for h = {h!r}" in m]
+    assert fitted and "tolerance" in fitted[0], r.get("log", [])[-10:]
+    x = np.zeros(rolling.n_states)
+    expected = [rolling.C_at(speeds[0]) @ x]
+    u = np.zeros(rolling.n_inputs)
+    for k in range(steps):
+        u[rolling.input_index("F_left_wheel_y")] = signal["F_left_wheel_y"][k]
+        Ad, Bd = rolling.discretize(speeds[k], h)
+        x = Ad @ x + Bd @ u
+        # fmpy reads the outputs after the step, the speed still the step's
+        expected.append(rolling.C_at(speeds[k]) @ x + rolling.D @ u)
+    expected = np.array(expected)
+    got = np.column_stack([r[n] for n in rolling.output_names])
+    scale = np.abs(expected).max(axis=0)
+    used = scale > 0
+    assert np.all(np.abs(got - expected)[:, used] <= 1e-9 * scale[used])

@@ -118,8 +118,9 @@ static bool same_step(double h, double other) {
 }
 
 /* A table fitted and checked for step h with the current damping, or NULL when none of
- * degree up to SPEED_TABLE_MAX_DEGREE meets TABLE_TOLERANCE (then every step is an exact
- * matrix exponential; logged once). */
+ * degree up to SPEED_TABLE_MAX_DEGREE meets TABLE_TOLERANCE, or REFERENCE_MARGIN times the
+ * exact step's own accuracy where that is worse (then every step is an exact matrix
+ * exponential; logged once). */
 static const SpeedTable *table_for(ModelInstance *instance, double h) {
     TableSlot *free_slot = NULL, *oldest = &instance->tables[0];
     for (int i = 0; i < TABLE_SLOTS; i++) {
@@ -150,6 +151,11 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
     }
     const clock_t start = clock();
     double error = -1.0;
+    /* the table is held to what the exact step is known to (the build's rule) */
+    const double accuracy = step_reference_accuracy(&instance->system, &slot->table,
+                                                    &instance->work);
+    const double tolerance = accuracy > 0.0 ? fmax(TABLE_TOLERANCE, REFERENCE_MARGIN * accuracy)
+                                            : TABLE_TOLERANCE;
     for (int degree = TABLE_DEGREE; degree <= SPEED_TABLE_MAX_DEGREE; degree += 2) {
         double *c = allocate(&instance->host, (size_t)(degree + 1) * PHI_SIZE, sizeof(double));
         if (c == NULL) {
@@ -164,12 +170,12 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
         slot->table.degree = degree;
         slot->table.coefficients = c;
         error = speed_table_error(&instance->system, &slot->table, &instance->work);
-        if (error >= 0.0 && error <= TABLE_TOLERANCE) {
+        if (error >= 0.0 && error <= tolerance) {
             slot->owned = c;
             log_message(&instance->host, StatusOK, "logAll",
                         "speed table for h = %.17g s: degree %d, worst relative error %.1e "
-                        "at %d check speeds, built in %.1f ms",
-                        h, degree, error, degree + 2,
+                        "at %d check speeds (tolerance %.1e), built in %.1f ms",
+                        h, degree, error, degree + 2, tolerance,
                         1e3 * (double)(clock() - start) / CLOCKS_PER_SEC);
             return &slot->table;
         }
@@ -181,7 +187,7 @@ static const SpeedTable *table_for(ModelInstance *instance, double h) {
         log_message(&instance->host, StatusWarning, "logStatusWarning",
                     "no speed table for h = %.17g s meets the relative accuracy %g (last "
                     "error %.1e): every step at a new speed is a matrix exponential",
-                    h, TABLE_TOLERANCE, error);
+                    h, tolerance, error);
         instance->table_failed_logged = true;
     }
     return NULL;

@@ -26,8 +26,11 @@
 #define STEP_RELATIVE_TOLERANCE 1e-9
 /* Relative margin on the speed limits: hosts interpolate a constant speed with round-off. */
 #define SPEED_TOLERANCE 1e-9
-/* Worst relative error of a speed table against the exact step, checked on every table. */
+/* Worst relative error of a speed table against the exact step, checked on every table;
+ * raised to REFERENCE_MARGIN times the exact step's own accuracy where that is worse
+ * (step_reference_accuracy; wheelset.fmu.options.REFERENCE_MARGIN, the build's rule). */
 #define TABLE_TOLERANCE 1e-12
+#define REFERENCE_MARGIN 4.0
 
 /* The wheelset has Real variables only (the layer refuses Integer ones). */
 #define HAS_INTEGERS 0

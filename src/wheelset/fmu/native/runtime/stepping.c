@@ -173,14 +173,14 @@ int speed_table_fit(const SpeedAffine *system, const SpeedTable *table, int degr
     return 0;
 }
 
-/* max|a - b| / max|b| over the columns [first, last) of n-row matrices with na columns,
- * a column-major, b row-major. */
-static double block_error(const double *a, const double *b, int n, int na, int first,
-                          int last) {
+/* max|a - b| / max|b| over the columns [first, last) of n-row matrices with na columns:
+ * a's entry (i, j) at a[i * row + j * column], b row-major. */
+static double block_error(const double *a, int row, int column, const double *b, int n,
+                          int na, int first, int last) {
     double diff = 0.0, scale = 0.0;
     for (int i = 0; i < n; i++) {
         for (int j = first; j < last; j++) {
-            diff = fmax(diff, fabs(a[j * n + i] - b[i * na + j]));
+            diff = fmax(diff, fabs(a[i * row + j * column] - b[i * na + j]));
             scale = fmax(scale, fabs(b[i * na + j]));
         }
     }
@@ -194,9 +194,41 @@ double speed_table_error(const SpeedAffine *system, const SpeedTable *table, Ste
         const double omega = speed_table_speed(table, cos(PI * i / (checks - 1)));
         if (zoh(system, omega, table->h, work->phi_exact, work) != 0) return -1.0;
         speed_table_matrices(table, n, system->m, omega, work->phi_table, work->weights);
-        const double ad = block_error(work->phi_table, work->phi_exact, n, na, 0, n);
-        const double bd = block_error(work->phi_table, work->phi_exact, n, na, n, na);
+        /* the table's Phi column-major */
+        const double ad = block_error(work->phi_table, 1, n, work->phi_exact, n, na, 0, n);
+        const double bd = block_error(work->phi_table, 1, n, work->phi_exact, n, na, n, na);
         if (!(ad <= worst)) worst = ad;  /* a NaN error is the worst */
+        if (!(bd <= worst)) worst = bd;
+    }
+    return worst;
+}
+
+double step_reference_accuracy(const SpeedAffine *system, const SpeedTable *table,
+                               StepWork *work) {
+    const int n = system->n, na = system->n + system->m;
+    double worst = 0.0;
+    for (int p = 0; p < 5; p++) {
+        const double omega = speed_table_speed(table, -1.0 + 0.5 * p);
+        if (zoh(system, omega, table->h, work->phi_exact, work) != 0) return -1.0;
+        /* exp(M/3): the whole matrix stays in work->exponential */
+        if (zoh(system, omega, table->h / 3.0, work->phi_table, work) != 0) return -1.0;
+        const double *E = work->exponential;
+        double *square = work->augmented, *cube = work->phi_table;
+        for (int i = 0; i < n; i++)  /* the first n rows of E^2, then of E^3 */
+            for (int j = 0; j < na; j++) {
+                double sum = 0.0;
+                for (int l = 0; l < na; l++) sum += E[i * na + l] * E[l * na + j];
+                square[i * na + j] = sum;
+            }
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < na; j++) {
+                double sum = 0.0;
+                for (int l = 0; l < na; l++) sum += square[i * na + l] * E[l * na + j];
+                cube[i * na + j] = sum;
+            }
+        const double ad = block_error(cube, na, 1, work->phi_exact, n, na, 0, n);
+        const double bd = block_error(cube, na, 1, work->phi_exact, n, na, n, na);
+        if (!(ad <= worst)) worst = ad;
         if (!(bd <= worst)) worst = bd;
     }
     return worst;

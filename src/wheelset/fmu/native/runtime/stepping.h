@@ -98,6 +98,14 @@ void step_apply(const double *phi, int n, int m, const double *z, double *x_next
 int speed_table_fit(const SpeedAffine *system, const SpeedTable *table, int degree,
                     double *coefficients, StepWork *work);
 
+/* How well the exact step at h is known over the table's range: the largest relative
+ * difference (per block, Ad and Bd) between the exponential of the augmented matrix M
+ * and the cube of the exponential of M/3, two roundings of the same step, at five
+ * points of the range (as wheelset.fmu.options.reference_accuracy).  Negative on
+ * failure.  Uses every scratch buffer of work. */
+double step_reference_accuracy(const SpeedAffine *system, const SpeedTable *table,
+                               StepWork *work);
+
 /* Worst relative error of the table at its check speeds: max over the speeds of
  * max|Ad_table - Ad| / max|Ad| and of the same for Bd.  Negative on failure. */
 double speed_table_error(const SpeedAffine *system, const SpeedTable *table, StepWork *work);
