@@ -1,6 +1,9 @@
 """Wall time of one simulated second of the closed loop (wheelset, two contacts, two
 suspensions) in libcosim, cut at the contact with each wheelset backend available and
 cut at the suspension (the contact inside the native wheelset FMU), each at its step.
+The hunting system (``systems/hunting.toml``, the rolling contact) runs the same way,
+without the contact-force comparison (its reference is the hunting eigenvalue,
+docs/hunting.md).
 
     python benchmarks/closed_loop.py [systems/closed_loop.toml] [--step H]
                                      [--suspension-step H] [--time T] [--fmpy-time T]
@@ -84,7 +87,8 @@ def build(desc, backend: str, components: str, out: Path, step: float) -> Path:
     tag = f"{backend}_{components}_{desc.cut}"
     wheelset = system.build_wheelset_fmu(desc.model, out / f"ru1sh_free_{tag}.fmu",
                                          backend, platforms=("linux64",), step=step,
-                                         contacts=desc.contacts if inside else None)
+                                         contacts=desc.contacts if inside else None,
+                                         omega=desc.omega)
     return system.build_ssp(dataclasses.replace(desc, step=step),
                             out / f"closed_loop_{tag}.ssp", wheelset, out / tag,
                             components=components, platforms=("linux64",))
@@ -240,6 +244,7 @@ def main() -> int:
     from wheelset.vehicle import system
 
     base = system.load_description(args.description)
+    rolling = base.contact_model == "rolling"
     print(f"closed loop {base.name}: omega = {base.omega:g} rad/s, {args.time:g} s "
           f"simulated, OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
     cases = []
@@ -261,7 +266,9 @@ def main() -> int:
             out = work / f"history_{backend}_{components}_{cut}.npy"
             result = run_child(dict(description=args.description, ssp=str(ssp), step=step,
                                     time=args.time, out=str(out), cut=cut), work)
-            error = contact_force_error(desc, result["names"], np.load(out), step)
+            # the rolling loop's reference is its eigenvalues (tests/test_hunting_*.py)
+            error = (None if rolling else
+                     contact_force_error(desc, result["names"], np.load(out), step))
             series_job = dict(description=args.description, ssp=str(ssp), step=step,
                               time=args.time, cut=cut, series=True)
             fast = median_run(series_job, work, args.repeat, args.own_time)
@@ -274,15 +281,19 @@ def main() -> int:
                   f"step {step:g} s: {per_second:8.3f} s "
                   f"wall per simulated second (real-time factor {1 / per_second:.3g}; "
                   f"{result['steps'] / result['wall']:,.0f} steps/s, "
-                  f"{1e3 * result['wall'] / result['steps']:.3f} ms a step, 5 FMUs); "
-                  f"contact forces within {100 * error:.1f} % of the monolithic loop; "
-                  f"libcosim's own loop (simulate_until, time-series observer): "
+                  f"{1e3 * result['wall'] / result['steps']:.3f} ms a step, "
+                  f"{len(system.elements(desc))} FMUs); "
+                  + ("" if error is None else
+                     f"contact forces within {100 * error:.1f} % of the monolithic loop; ")
+                  + "libcosim's own loop (simulate_until, time-series observer): "
                   f"{fast[0]:.3f} s per simulated second (best {fast[1]:.3f}), real-time "
                   f"factor {1 / fast[0]:.3g}; "
                   + (f"on one core: {one[0]:.3f} s per simulated second (best {one[1]:.3f}), "
                      f"real-time factor {1 / one[0]:.3g}; " if one else "")
                   + "fmpy's SSP simulation: "
                   f"{in_fmpy['wall'] / args.fmpy_time:.2f} s per simulated second")
+    if rolling:
+        return 0
     times = args.step * np.arange(int(round(args.time / args.step)) + 1)
     start = time.perf_counter()
     system.monolithic_history(dataclasses.replace(base, step=args.step), times[1:])
