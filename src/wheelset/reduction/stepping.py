@@ -248,10 +248,6 @@ class SpeedTable:
             return t
         return math.copysign(math.exp(t), self.speed_max)
 
-    def covers(self, speed: float) -> bool:
-        """True for a speed inside the table's range."""
-        return self.low <= speed <= self.speed_max
-
     @classmethod
     def fit(cls, A0, A1, B, h: float, speed_max: float, degree: int,
             ramps: np.ndarray | None = None, speed_min: float | None = None,

@@ -263,10 +263,6 @@ def summary(laws: dict) -> str:
 # still re-derive A0, A1) and the second the model's ``A_inverse``; the loads are
 # outputs ``C(omega) x`` with ``C = L0 C_z`` and ``C_inverse = -L1 C_z / r0``.
 
-#: Units of :func:`~wheelset.vehicle.track.rolling_outputs`.
-ROLLING_UNITS = track.ROLLING_LOAD_UNITS
-
-
 def rolling_law_matrices(params) -> tuple[np.ndarray, np.ndarray]:
     """``(L0, L1)`` of ``f = L0 z + L1 z / V`` for one wheel's
     :class:`~wheelset.vehicle.track.RollingContactParameters`, from the law
@@ -341,7 +337,7 @@ def with_rolling_contact(reduced: ReducedModel, contacts: dict,
         reduced, C=np.vstack([C] + new_C),
         D=np.vstack([reduced.D, np.zeros((n_new, reduced.n_inputs))]),
         output_names=reduced.output_names + tuple(names),
-        output_units=reduced.output_units + ROLLING_UNITS * len(contacts),
+        output_units=reduced.output_units + track.ROLLING_LOAD_UNITS * len(contacts),
         stiffness=stiffness, stability_threshold=math.nan, metadata=metadata,
         A_inverse=A_inverse, C_inverse=C_inverse)
     A0, A1 = speed_affine(*model.second_order())
@@ -382,14 +378,14 @@ def rolling_fmu_model(reduced: ReducedModel, contacts: dict, min_speed: float,
 
 
 def rolling_summary(contacts: dict) -> str:
-    """One line: the rolling contacts' main parameters (both wheels when they agree)."""
+    """One line: the rolling contacts' main parameters (both wheels at once when they
+    agree)."""
+    def described(p) -> str:
+        return (f"conicity {p.conicity:g}, f11 {p.longitudinal_creep:.3g} N, f22 "
+                f"{p.lateral_creep:.3g} N, k_N {p.normal_stiffness:.3g} N/m")
+
     values = {(p.conicity, p.longitudinal_creep, p.lateral_creep, p.normal_stiffness)
               for p in contacts.values()}
-    parts = []
-    for wheel, p in contacts.items():
-        parts.append(f"{'both wheels' if len(values) == 1 else wheel}: conicity "
-                     f"{p.conicity:g}, f11 {p.longitudinal_creep:.3g} N, f22 "
-                     f"{p.lateral_creep:.3g} N, k_N {p.normal_stiffness:.3g} N/m")
-        if len(values) == 1:
-            break
-    return "; ".join(parts)
+    if len(values) == 1:
+        return f"both wheels: {described(next(iter(contacts.values())))}"
+    return "; ".join(f"{wheel}: {described(p)}" for wheel, p in contacts.items())

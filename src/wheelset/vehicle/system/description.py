@@ -439,13 +439,10 @@ def connections(desc: SystemDescription) -> list[tuple[str, str, str, str]]:
     if desc.contact_model == "rolling" and not rolling_inside(desc):
         for wheel in desc.contacts:
             c = contact_element(wheel)
-            out += [(WHEELSET, f"{kind}_{wheel}_{axis}", c, f"{kind}_{axis}")
-                    for kind, axis in (("v", "x"), ("v", "y"), ("d", "y"), ("d", "z"))]
-            out += [(WHEELSET, f"{name}_{wheel}", c, name)
-                    for name in ("theta", "psi", "psi_rate", "phi_rate")]
-            out += [(c, f"F_{axis}", WHEELSET, f"F_{wheel}_{axis}") for axis in TRACK_AXES]
-            out += [(c, f"M_{axis}", WHEELSET, f"M_{wheel}_{axis}") for axis in "xz"]
-            out += [(c, "T", WHEELSET, f"T_{wheel}")]
+            out += [(WHEELSET, port, c, name) for name, port
+                    in zip(track.ROLLING_INPUTS, track.rolling_law_ports(wheel))]
+            out += [(c, name, WHEELSET, track.wheel_port(name, wheel))
+                    for name in track.ROLLING_OUTPUTS]
     for wheel in desc.contacts if desc.cut == "suspension" and desc.contact_model == "spring" \
             else ():
         out += [(rail_element(wheel), rail, WHEELSET, port.format(wheel=wheel))

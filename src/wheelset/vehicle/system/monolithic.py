@@ -102,6 +102,10 @@ class RollingInsideReference:
         speed ``omega`` [rad/s] (forward travel, ``omega < 0``), as a
         :class:`~wheelset.fe.assembly.SecondOrderSystem` with the five rigid motions
         other than the spin."""
+        return self._systems(omega)[1]
+
+    def _systems(self, omega: float):
+        """``(on the mesh, in the basis)``: the system at ``omega`` both ways."""
         import scipy.sparse as sp
 
         from ...fe.assembly import SecondOrderSystem, rigid_motions
@@ -112,9 +116,9 @@ class RollingInsideReference:
         M = 0.5 * (M + M.T)
         rigid = rigid_motions(self.system.matrices.mesh.nodes)[:, [0, 2, 3, 4, 5]]
         in_basis = np.linalg.solve(M, T.T @ (self.system.matrices.M @ rigid))
-        return SecondOrderSystem(M=sp.csr_matrix(M), C=sp.csr_matrix(C), K=sp.csr_matrix(K),
-                                 speed=float(omega), frame="inertial",
-                                 rigid_motions=in_basis)
+        return lin, SecondOrderSystem(M=sp.csr_matrix(M), C=sp.csr_matrix(C),
+                                      K=sp.csr_matrix(K), speed=float(omega),
+                                      frame="inertial", rigid_motions=in_basis)
 
     def modes_below(self, omega: float, band: float) -> tuple[np.ndarray, tuple]:
         """The eigenvalues below ``band/2`` [Hz] at ``omega`` [rad/s], one of each
@@ -122,24 +126,22 @@ class RollingInsideReference:
         (:func:`wheelset.fe.eigen.classify` of the shapes on the mesh); the free
         longitudinal translation's zero (``|lambda| <= 1`` 1/s) left out.  For
         :func:`wheelset.fmu.validation.validate`'s ``full_system``."""
-        from ...fe.eigen import classify
+        from ...fe.eigen import classify, state_matrix
 
-        lam, V = np.linalg.eig(self.state_matrix(omega))
+        nodal, projected = self._systems(omega)
+        lam, V = np.linalg.eig(state_matrix(projected))
         keep = (lam.imag >= 0) & (np.abs(lam) > 1.0) & (np.abs(lam) < np.pi * band)
         order = np.flatnonzero(keep)[np.argsort(np.abs(lam[keep]), kind="stable")]
         k = self.basis.shape[1]
         shapes = self.basis @ V[:k, order]
-        nodal = hunting.linear_model(self.system, -omega * self.system.geometry.rolling_radius)
         kinds, _ = classify(lam[order], shapes, nodal)
         return lam[order], tuple(kinds)
 
     def state_matrix(self, omega: float) -> np.ndarray:
         """``[[0, I], [-M^-1 K, -M^-1 C]]`` of :meth:`second_order` [1/s]."""
-        s = self.second_order(omega)
-        M, C, K = (X.toarray() for X in (s.M, s.C, s.K))
-        k = M.shape[0]
-        return np.block([[np.zeros((k, k)), np.eye(k)],
-                         [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+        from ...fe.eigen import state_matrix
+
+        return state_matrix(self.second_order(omega))
 
 
 def rolling_inside_reference(desc: SystemDescription) -> RollingInsideReference:

@@ -31,17 +31,15 @@ int zoh(const SpeedAffine *system, double omega, double h, double *phi, StepWork
     const int n = system->n, m = system->m, na = n + m;
     double *big = work->augmented;
     memset(big, 0, sizeof(double) * (size_t)na * (size_t)na);
+    const double *A_inverse = system->A_inverse;
+    const double inverse = A_inverse != NULL ? 1.0 / omega : 0.0;
     for (int i = 0; i < n; i++) {
-        for (int j = 0; j < n; j++)
-            big[i * na + j] = (system->A0[i * n + j] + omega * system->A1[i * n + j]) * h;
+        for (int j = 0; j < n; j++) {
+            double a = system->A0[i * n + j] + omega * system->A1[i * n + j];
+            if (A_inverse != NULL) a += inverse * A_inverse[i * n + j];
+            big[i * na + j] = a * h;
+        }
         for (int j = 0; j < m; j++) big[i * na + n + j] = system->B[i * m + j] * h;
-    }
-    if (system->A_inverse != NULL) {
-        const double inverse = 1.0 / omega;
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++)
-                big[i * na + j] = (system->A0[i * n + j] + omega * system->A1[i * n + j] +
-                                   inverse * system->A_inverse[i * n + j]) * h;
     }
     for (int k = 0; k < system->n_ramps; k++)
         big[(n + system->ramp_position[k]) * na + n + system->ramp_rate[k]] = h;
@@ -203,6 +201,16 @@ double speed_table_error(const SpeedAffine *system, const SpeedTable *table, Ste
     return worst;
 }
 
+/* The first n rows of a b, all three row-major, a with (at least) n rows of na, b na x na. */
+static void top_rows_product(const double *a, const double *b, int n, int na, double *out) {
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < na; j++) {
+            double sum = 0.0;
+            for (int l = 0; l < na; l++) sum += a[i * na + l] * b[l * na + j];
+            out[i * na + j] = sum;
+        }
+}
+
 double step_reference_accuracy(const SpeedAffine *system, const SpeedTable *table,
                                StepWork *work) {
     const int n = system->n, na = system->n + system->m;
@@ -214,18 +222,8 @@ double step_reference_accuracy(const SpeedAffine *system, const SpeedTable *tabl
         if (zoh(system, omega, table->h / 3.0, work->phi_table, work) != 0) return -1.0;
         const double *E = work->exponential;
         double *square = work->augmented, *cube = work->phi_table;
-        for (int i = 0; i < n; i++)  /* the first n rows of E^2, then of E^3 */
-            for (int j = 0; j < na; j++) {
-                double sum = 0.0;
-                for (int l = 0; l < na; l++) sum += E[i * na + l] * E[l * na + j];
-                square[i * na + j] = sum;
-            }
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < na; j++) {
-                double sum = 0.0;
-                for (int l = 0; l < na; l++) sum += square[i * na + l] * E[l * na + j];
-                cube[i * na + j] = sum;
-            }
+        top_rows_product(E, E, n, na, square);  /* the first n rows of E^2 */
+        top_rows_product(square, E, n, na, cube);  /* and of E^3 */
         const double ad = block_error(cube, na, 1, work->phi_exact, n, na, 0, n);
         const double bd = block_error(cube, na, 1, work->phi_exact, n, na, n, na);
         if (!(ad <= worst)) worst = ad;
